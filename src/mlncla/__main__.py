@@ -1,0 +1,5 @@
+import sys
+
+from mlncla.cli import main
+
+sys.exit(main())

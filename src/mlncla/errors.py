@@ -1,0 +1,161 @@
+"""The error hierarchy: one root, :class:`MlnclaError`, and a source position type.
+
+Every user-facing error says what is wrong, where (``file:line:col``, with the line and a
+caret) and how to fix it. Each subclass also inherits the built-in exception a caller would
+naturally catch (``ValueError``, ``KeyError``, ``OSError``), so ``except ValueError`` keeps
+working for code that does not know about mlncla.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+__all__ = [
+    "ArityError",
+    "BlockConstraintError",
+    "ContradictoryEvidenceError",
+    "DeclarationError",
+    "DomainError",
+    "EvidenceError",
+    "IncludeError",
+    "InputFileError",
+    "MlnSyntaxError",
+    "MlnclaError",
+    "SemanticError",
+    "SourceSpan",
+    "TemplateError",
+    "TypeConflictError",
+    "UndeclaredPredicateError",
+    "UnsupportedSyntaxError",
+]
+
+
+@dataclass(frozen=True, slots=True)
+class SourceSpan:
+    """A position in a source file: 1-based line and column, and the text of that line.
+
+    Examples
+    --------
+    >>> span = SourceSpan("smokers.db", 3, 1, 6, "Smoke(Anna)")
+    >>> str(span)
+    'smokers.db:3:1'
+    >>> print(span.excerpt())
+        Smoke(Anna)
+        ^~~~~
+    """
+
+    path: str
+    line: int
+    column: int
+    end_column: int | None = None
+    line_text: str = ""
+
+    def __str__(self) -> str:
+        return f"{self.path}:{self.line}:{self.column}"
+
+    def excerpt(self) -> str:
+        """The source line and a caret (with tildes over the rest of the span) below it."""
+        if not self.line_text:
+            return ""
+        text = self.line_text.rstrip("\n").expandtabs(1)
+        width = 1
+        if self.end_column is not None and self.end_column > self.column:
+            width = self.end_column - self.column
+        marker = " " * (self.column - 1) + "^" + "~" * (width - 1)
+        return f"    {text}\n    {marker}"
+
+
+class MlnclaError(Exception):
+    """Root of every error mlncla raises on bad input.
+
+    Parameters
+    ----------
+    message
+        What is wrong, with the offending value.
+    span
+        Where it is, if it comes from a file.
+    hint
+        How to fix it, or the valid options.
+    """
+
+    def __init__(self, message: str, *, span: SourceSpan | None = None, hint: str | None = None):
+        super().__init__(message)
+        self.message = message
+        self.span = span
+        self.hint = hint
+
+    def __str__(self) -> str:
+        head = f"{self.span}: {self.message}" if self.span is not None else self.message
+        parts = [head]
+        if self.span is not None and self.span.line_text:
+            parts.append(self.span.excerpt())
+        if self.hint:
+            parts.append(f"hint: {self.hint}")
+        return "\n".join(parts)
+
+    def __reduce__(self) -> tuple[object, ...]:
+        # Keyword-only arguments do not survive the default pickling; worker processes
+        # (joblib, dask) must be able to send these errors back.
+        return (_rebuild_error, (type(self), self.message, self.span, self.hint))
+
+
+def _rebuild_error(
+    cls: type[MlnclaError], message: str, span: SourceSpan | None, hint: str | None
+) -> MlnclaError:
+    return cls(message, span=span, hint=hint)
+
+
+class InputFileError(MlnclaError, OSError):
+    """A file cannot be read (missing, not a file, not UTF-8)."""
+
+
+class IncludeError(InputFileError):
+    """An ``#include`` names a missing file or forms a cycle."""
+
+
+class MlnSyntaxError(MlnclaError, ValueError):
+    """The text is not valid Alchemy syntax."""
+
+
+class UnsupportedSyntaxError(MlnSyntaxError):
+    """Valid in some MLN dialect, but not supported by mlncla (yet)."""
+
+
+class SemanticError(MlnclaError, ValueError):
+    """Well-formed text that is inconsistent with the declarations."""
+
+
+class UndeclaredPredicateError(SemanticError, KeyError):
+    """A predicate is used but never declared."""
+
+
+class DeclarationError(SemanticError):
+    """A type or predicate is declared twice in incompatible ways, or declared wrongly."""
+
+
+class ArityError(SemanticError):
+    """A predicate is used with the wrong number of arguments."""
+
+
+class DomainError(SemanticError, KeyError):
+    """A constant is outside the declared (finite) domain of its argument."""
+
+
+class TypeConflictError(SemanticError):
+    """A variable is used in argument positions of different domains."""
+
+
+class TemplateError(SemanticError):
+    """A ``+`` (per-constant weight) marker is misplaced."""
+
+
+class EvidenceError(SemanticError):
+    """An evidence database is inconsistent."""
+
+
+class ContradictoryEvidenceError(EvidenceError):
+    """The same ground atom is given two different truth values."""
+
+
+class BlockConstraintError(EvidenceError):
+    """A ``!`` (exactly-one) block has more than one true atom."""

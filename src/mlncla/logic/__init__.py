@@ -1,0 +1,67 @@
+"""Logic layer: frozen formula trees and the rewrites on them. Imports no numpy."""
+
+from mlncla.logic.analysis import (
+    atoms,
+    constants,
+    free_variables,
+    plus_variables,
+    predicates,
+    terms,
+)
+from mlncla.logic.formula import (
+    And,
+    Atom,
+    Constant,
+    Equals,
+    Exists,
+    Forall,
+    Formula,
+    Iff,
+    Implies,
+    Not,
+    Or,
+    Term,
+    Variable,
+)
+from mlncla.logic.templates import expand_template
+from mlncla.logic.transform import (
+    Clause,
+    Cnf,
+    Literal,
+    expand_quantifiers,
+    has_quantifiers,
+    negation_normal_form,
+    substitute,
+    to_cnf,
+)
+
+__all__ = [
+    "And",
+    "Atom",
+    "Clause",
+    "Cnf",
+    "Constant",
+    "Equals",
+    "Exists",
+    "Forall",
+    "Formula",
+    "Iff",
+    "Implies",
+    "Literal",
+    "Not",
+    "Or",
+    "Term",
+    "Variable",
+    "atoms",
+    "constants",
+    "expand_quantifiers",
+    "expand_template",
+    "free_variables",
+    "has_quantifiers",
+    "negation_normal_form",
+    "plus_variables",
+    "predicates",
+    "substitute",
+    "terms",
+    "to_cnf",
+]

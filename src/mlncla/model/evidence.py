@@ -1,0 +1,286 @@
+"""Evidence: databases of ground literals, and their int8 truth arrays over all ground atoms.
+
+Ground atom ids are ``offset[predicate] + ravel_multi_index(args, domain sizes)``; a world or
+an evidence state is one int8 array over those ids, with 1 = true, 0 = false, -1 = unknown.
+
+World assumption (Alchemy's): a predicate that occurs in any evidence database is closed
+world (atoms not listed are false) unless it is a query predicate or declared open; every
+other predicate is open (unlisted atoms unknown). ``?P(A)`` marks one atom unknown.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from enum import IntEnum
+
+import numpy as np
+from numpy.typing import NDArray
+
+from mlncla.errors import (
+    BlockConstraintError,
+    ContradictoryEvidenceError,
+    SourceSpan,
+)
+from mlncla.model.signature import Signature
+from mlncla.model.typing import (
+    check_atom_signature,
+    constant_outside_domain,
+    undeclared_predicate,
+)
+
+__all__ = ["AtomIndex", "Database", "Evidence", "GroundLiteral", "Truth", "extend_signature"]
+
+
+class Truth(IntEnum):
+    FALSE = 0
+    TRUE = 1
+    UNKNOWN = -1
+
+
+@dataclass(frozen=True, slots=True)
+class GroundLiteral:
+    """``P(A, B)`` (true), ``!P(A, B)`` (false) or ``?P(A, B)`` (unknown)."""
+
+    predicate: str
+    args: tuple[str, ...]
+    truth: Truth = Truth.TRUE
+    span: SourceSpan | None = field(default=None, compare=False, repr=False)
+
+
+@dataclass(frozen=True, slots=True)
+class Database:
+    """The literals of one evidence file, in file order."""
+
+    literals: tuple[GroundLiteral, ...] = ()
+    source: str | None = field(default=None, compare=False)
+
+    def __len__(self) -> int:
+        return len(self.literals)
+
+    def predicates(self) -> tuple[str, ...]:
+        return tuple(dict.fromkeys(lit.predicate for lit in self.literals))
+
+
+def extend_signature(signature: Signature, databases: Iterable[Database]) -> Signature:
+    """Check every literal's predicate, arity and constants; add constants of open domains.
+
+    Raises
+    ------
+    UndeclaredPredicateError, ArityError, DomainError
+    """
+    additions: dict[str, dict[str, None]] = {}
+    for database in databases:
+        for lit in database.literals:
+            check_atom_signature(lit.predicate, len(lit.args), signature, lit.span)
+            decl = signature.predicate(lit.predicate)
+            for position, (constant, domain) in enumerate(zip(lit.args, decl.domains, strict=True)):
+                if constant in signature.constant_index(domain):
+                    continue
+                if signature.domain(domain).declared:
+                    where = f"argument {position + 1} of {lit.predicate}"
+                    raise constant_outside_domain(constant, domain, signature, lit.span, where)
+                additions.setdefault(domain, {})[constant] = None
+    return signature.with_constants({d: list(c) for d, c in additions.items()})
+
+
+class AtomIndex:
+    """Maps ground atoms to dense ids and back, for one signature.
+
+    >>> from mlncla.model.signature import Domain, PredicateDecl
+    >>> sig = Signature((Domain("p", ("A", "B"), True),),
+    ...                 (PredicateDecl("Smokes", ("p",)), PredicateDecl("Friends", ("p", "p"))))
+    >>> index = AtomIndex(sig)
+    >>> index.atom_id("Friends", ("B", "A")), index.atom(4)
+    (4, ('Friends', ('B', 'A')))
+    """
+
+    __slots__ = ("_names", "offsets", "shapes", "signature", "size")
+
+    def __init__(self, signature: Signature) -> None:
+        self.signature = signature
+        self._names = tuple(p.name for p in signature.predicates)
+        self.shapes = {p.name: signature.domain_sizes(p.name) for p in signature.predicates}
+        self.offsets: dict[str, int] = {}
+        total = 0
+        for name in self._names:
+            self.offsets[name] = total
+            total += int(np.prod(self.shapes[name], dtype=np.int64))
+        self.size = total
+
+    def count(self, predicate: str) -> int:
+        return int(np.prod(self.shapes[predicate], dtype=np.int64))
+
+    def span_of(self, predicate: str) -> range:
+        start = self.offsets[predicate]
+        return range(start, start + self.count(predicate))
+
+    def atom_id(self, predicate: str, args: Sequence[str]) -> int:
+        decl = self.signature.predicate(predicate)
+        positions = [
+            self.signature.constant_index(domain)[c]
+            for c, domain in zip(args, decl.domains, strict=True)
+        ]
+        local = int(np.ravel_multi_index(positions, self.shapes[predicate])) if positions else 0
+        return self.offsets[predicate] + local
+
+    def atom(self, atom_id: int) -> tuple[str, tuple[str, ...]]:
+        """The predicate and constants of a ground atom id."""
+        if not 0 <= atom_id < self.size:
+            raise IndexError(f"atom id {atom_id} outside 0..{self.size - 1}")
+        for name in reversed(self._names):
+            if atom_id >= self.offsets[name] and self.count(name) > 0:
+                break
+        local = atom_id - self.offsets[name]
+        decl = self.signature.predicate(name)
+        positions = np.unravel_index(local, self.shapes[name]) if decl.domains else ()
+        args = tuple(
+            self.signature.domain(d).constants[int(i)]
+            for d, i in zip(decl.domains, positions, strict=True)
+        )
+        return name, args
+
+    def format_atom(self, atom_id: int) -> str:
+        name, args = self.atom(atom_id)
+        return f"{name}({','.join(args)})"
+
+
+class Evidence:
+    """Truth values of every ground atom: int8, 1 true / 0 false / -1 unknown.
+
+    Build one with :meth:`from_databases`. ``signature`` includes the constants the
+    databases brought into open domains.
+    """
+
+    __slots__ = ("closed_world", "databases", "index", "query", "values")
+
+    def __init__(
+        self,
+        index: AtomIndex,
+        values: NDArray[np.int8],
+        *,
+        closed_world: frozenset[str],
+        query: frozenset[str],
+        databases: tuple[Database, ...] = (),
+    ) -> None:
+        if values.shape != (index.size,):
+            raise ValueError(f"values has shape {values.shape}, expected ({index.size},)")
+        values = values.astype(np.int8, copy=True)
+        values.setflags(write=False)
+        self.index = index
+        self.values = values
+        self.closed_world = closed_world
+        self.query = query
+        self.databases = databases
+
+    @property
+    def signature(self) -> Signature:
+        return self.index.signature
+
+    @classmethod
+    def from_databases(
+        cls,
+        signature: Signature,
+        databases: Sequence[Database] = (),
+        *,
+        query: Iterable[str] = (),
+        open_world: Iterable[str] = (),
+        closed_world: Iterable[str] = (),
+    ) -> Evidence:
+        """Validate the databases against ``signature`` and build the truth array.
+
+        Parameters
+        ----------
+        query
+            Query predicates: always open world (listed atoms stay fixed).
+        open_world, closed_world
+            Per-predicate overrides of the default world assumption.
+
+        Raises
+        ------
+        UndeclaredPredicateError, ArityError, DomainError
+            A literal does not fit the declarations.
+        ContradictoryEvidenceError
+            One atom is given two different truth values.
+        BlockConstraintError
+            A ``!`` block has two true atoms.
+        """
+        query_set = frozenset(query)
+        open_set = frozenset(open_world)
+        closed_set = frozenset(closed_world)
+        for name in query_set | open_set | closed_set:
+            if not signature.has_predicate(name):
+                raise undeclared_predicate(name, signature, None)
+        both = open_set & closed_set
+        if both:
+            raise ValueError(f"predicates both open and closed world: {sorted(both)}")
+        signature = extend_signature(signature, databases)
+        index = AtomIndex(signature)
+
+        in_evidence = {lit.predicate for db in databases for lit in db.literals}
+        closed = frozenset(
+            name
+            for name in (p.name for p in signature.predicates)
+            if name in closed_set
+            or (name in in_evidence and name not in query_set and name not in open_set)
+        )
+        values = np.full(index.size, Truth.UNKNOWN, dtype=np.int8)
+        for name in closed:
+            span = index.span_of(name)
+            values[span.start : span.stop] = Truth.FALSE
+
+        first: dict[int, GroundLiteral] = {}
+        for db in databases:
+            for lit in db.literals:
+                atom_id = index.atom_id(lit.predicate, lit.args)
+                earlier = first.get(atom_id)
+                if earlier is not None and earlier.truth != lit.truth:
+                    raise _contradiction(earlier, lit)
+                first.setdefault(atom_id, lit)
+                values[atom_id] = lit.truth
+        _check_blocks(signature, first)
+        return cls(index, values, closed_world=closed, query=query_set, databases=tuple(databases))
+
+    def counts(self, predicate: str) -> dict[str, int]:
+        """How many of the predicate's ground atoms are true, false and unknown."""
+        span = self.index.span_of(predicate)
+        part = self.values[span.start : span.stop]
+        return {
+            "true": int(np.count_nonzero(part == Truth.TRUE)),
+            "false": int(np.count_nonzero(part == Truth.FALSE)),
+            "unknown": int(np.count_nonzero(part == Truth.UNKNOWN)),
+        }
+
+
+def _describe(lit: GroundLiteral) -> str:
+    mark = {Truth.TRUE: "", Truth.FALSE: "!", Truth.UNKNOWN: "?"}[lit.truth]
+    return f"{mark}{lit.predicate}({','.join(lit.args)})"
+
+
+def _contradiction(earlier: GroundLiteral, later: GroundLiteral) -> ContradictoryEvidenceError:
+    where = f" at {earlier.span}" if earlier.span is not None else ""
+    return ContradictoryEvidenceError(
+        f"'{_describe(later)}' contradicts '{_describe(earlier)}'{where}",
+        span=later.span,
+        hint="give each ground atom one truth value; remove one of the two lines",
+    )
+
+
+def _check_blocks(signature: Signature, listed: dict[int, GroundLiteral]) -> None:
+    seen: dict[tuple[str, tuple[str, ...]], GroundLiteral] = {}
+    for lit in listed.values():
+        if lit.truth != Truth.TRUE:
+            continue
+        decl = signature.predicate(lit.predicate)
+        if decl.block is None:
+            continue
+        rest = lit.args[: decl.block] + lit.args[decl.block + 1 :]
+        other = seen.setdefault((lit.predicate, rest), lit)
+        if other is not lit:
+            where = f" (at {other.span})" if other.span is not None else ""
+            raise BlockConstraintError(
+                f"'{_describe(lit)}' and '{_describe(other)}'{where} are both true, but "
+                f"argument {decl.block + 1} of {decl.name} is marked '!' (exactly one true)",
+                span=lit.span,
+                hint="keep one of them true, or remove the '!' from the declaration",
+            )

@@ -1,0 +1,215 @@
+"""The Markov logic network: templates as written, formulas after ``+`` expansion, weights.
+
+P(X = x) = exp(sum_i w_i n_i(x)) / Z, with n_i the number of true groundings of *formula* i
+(formulas are indivisible: a weight is never split over CNF clauses). Hard formulas are
+constraints and carry no weight.
+
+Templates are kept next to their expansions, so when domains grow (a new affordance, a new
+category) :meth:`MLN.with_signature` expands the new combinations and keeps every learned
+weight of the old ones.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import TypeVar
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from mlncla.errors import SourceSpan
+from mlncla.logic.analysis import plus_variables
+from mlncla.logic.formula import Formula
+from mlncla.logic.templates import expand_template
+from mlncla.model.signature import Signature
+
+__all__ = ["MLN", "FormulaTemplate", "MLNFormula"]
+
+
+@dataclass(frozen=True, slots=True)
+class FormulaTemplate:
+    """A formula as written in the model, before ``+`` expansion.
+
+    ``weight`` is ``None`` when the model gives none (the formula is soft and its weight
+    starts at 0, to be learned). For a template with ``+`` variables it is the starting
+    weight of every expansion; without them it is the formula's weight.
+    ``variable_domains`` maps every variable to its domain (from the declarations).
+    """
+
+    formula: Formula
+    weight: float | None = None
+    hard: bool = False
+    variable_domains: tuple[tuple[str, str], ...] = field(default=(), compare=False)
+    span: SourceSpan | None = field(default=None, compare=False, repr=False)
+
+    @property
+    def plus_variables(self) -> tuple[str, ...]:
+        return plus_variables(self.formula)
+
+    @property
+    def initial_weight(self) -> float:
+        return 0.0 if self.weight is None or self.hard else float(self.weight)
+
+
+@dataclass(frozen=True, slots=True)
+class MLNFormula:
+    """One formula of the network: its template's index and the ``+`` constants used."""
+
+    formula: Formula
+    template: int
+    binding: tuple[tuple[str, str], ...] = ()
+
+
+_Scalar = TypeVar("_Scalar", bound=np.generic)
+
+
+def _readonly(array: NDArray[_Scalar]) -> NDArray[_Scalar]:
+    array.setflags(write=False)
+    return array
+
+
+class MLN:
+    """Formulas with float64 weights and hard flags over a :class:`Signature`.
+
+    Build one with :meth:`from_templates` (or by parsing a ``.mln`` file); change one with
+    the ``with_*`` methods, which return a new MLN.
+
+    Examples
+    --------
+    >>> from mlncla.logic import Atom, Variable
+    >>> from mlncla.model.signature import Domain, PredicateDecl
+    >>> sig = Signature((Domain("coin", ("C1", "C2"), declared=True),),
+    ...                 (PredicateDecl("Heads", ("coin",)),))
+    >>> t = FormulaTemplate(Atom("Heads", (Variable("c", plus=True),)), 1.0,
+    ...                     variable_domains=(("c", "coin"),))
+    >>> mln = MLN.from_templates(sig, [t])
+    >>> len(mln), mln.formulas[1].binding, mln.weights.tolist()
+    (2, (('c', 'C2'),), [1.0, 1.0])
+    """
+
+    __slots__ = ("_formulas", "_hard", "_signature", "_templates", "_weights")
+
+    def __init__(
+        self,
+        signature: Signature,
+        templates: Sequence[FormulaTemplate],
+        formulas: Sequence[MLNFormula],
+        weights: ArrayLike,
+        hard: ArrayLike,
+    ) -> None:
+        w = np.array(weights, dtype=np.float64, copy=True).reshape(-1)
+        h = np.array(hard, dtype=bool, copy=True).reshape(-1)
+        if not (len(w) == len(h) == len(formulas)):
+            raise ValueError(
+                f"{len(formulas)} formulas but {len(w)} weights and {len(h)} hard flags"
+            )
+        for f in formulas:
+            if not 0 <= f.template < len(templates):
+                raise ValueError(f"formula refers to template {f.template} of {len(templates)}")
+        self._signature = signature
+        self._templates = tuple(templates)
+        self._formulas = tuple(formulas)
+        self._weights: NDArray[np.float64] = _readonly(w)
+        self._hard: NDArray[np.bool_] = _readonly(h)
+
+    # -- construction --------------------------------------------------------------------
+    @classmethod
+    def from_templates(cls, signature: Signature, templates: Sequence[FormulaTemplate]) -> MLN:
+        """Expand every template against the signature's current domains."""
+        return cls(signature, templates, (), (), ()).with_signature(signature)
+
+    def with_signature(self, signature: Signature) -> MLN:
+        """Re-expand the templates against ``signature``; learned weights are kept.
+
+        A formula already present (same template and ``+`` constants) keeps its weight; a
+        new combination starts at its template's weight.
+        """
+        previous = {(f.template, f.binding): i for i, f in enumerate(self._formulas)}
+        formulas: list[MLNFormula] = []
+        weights: list[float] = []
+        hard: list[bool] = []
+        for index, template in enumerate(self._templates):
+            var_domains = dict(template.variable_domains)
+            pools = {
+                name: signature.domain(var_domains[name]).constants
+                for name in template.plus_variables
+            }
+            for binding, formula in expand_template(template.formula, pools):
+                old = previous.get((index, binding))
+                formulas.append(MLNFormula(formula, index, binding))
+                weights.append(template.initial_weight if old is None else self._weights[old])
+                hard.append(template.hard)
+        return MLN(signature, self._templates, formulas, weights, hard)
+
+    def with_weights(self, weights: ArrayLike) -> MLN:
+        """Same formulas with new weights (templates without ``+`` take their formula's)."""
+        w = np.array(weights, dtype=np.float64).reshape(-1)
+        if len(w) != len(self._formulas):
+            raise ValueError(f"expected {len(self._formulas)} weights, got {len(w)}")
+        if not np.all(np.isfinite(w[~self._hard])):
+            raise ValueError("weights of soft formulas must be finite")
+        templates = list(self._templates)
+        for i, f in enumerate(self._formulas):
+            template = templates[f.template]
+            if not f.binding and not template.hard and not template.plus_variables:
+                templates[f.template] = FormulaTemplate(
+                    template.formula,
+                    float(w[i]),
+                    template.hard,
+                    template.variable_domains,
+                    template.span,
+                )
+        return MLN(self._signature, templates, self._formulas, w, self._hard)
+
+    # -- access --------------------------------------------------------------------------
+    @property
+    def signature(self) -> Signature:
+        return self._signature
+
+    @property
+    def templates(self) -> tuple[FormulaTemplate, ...]:
+        return self._templates
+
+    @property
+    def formulas(self) -> tuple[MLNFormula, ...]:
+        return self._formulas
+
+    @property
+    def weights(self) -> NDArray[np.float64]:
+        """Read-only float64 array, one weight per formula (0 for hard formulas)."""
+        return self._weights
+
+    @property
+    def hard(self) -> NDArray[np.bool_]:
+        return self._hard
+
+    def template_sizes(self) -> tuple[int, ...]:
+        """Number of formulas each template expanded to."""
+        counts = [0] * len(self._templates)
+        for f in self._formulas:
+            counts[f.template] += 1
+        return tuple(counts)
+
+    def __len__(self) -> int:
+        return len(self._formulas)
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, MLN):
+            return NotImplemented
+        return (
+            self._signature == other._signature
+            and self._templates == other._templates
+            and self._formulas == other._formulas
+            and np.array_equal(self._weights, other._weights)
+            and np.array_equal(self._hard, other._hard)
+        )
+
+    __hash__ = None  # type: ignore[assignment]
+
+    def __repr__(self) -> str:
+        return (
+            f"MLN({len(self._signature.domains)} domains, "
+            f"{len(self._signature.predicates)} predicates, "
+            f"{len(self._templates)} templates, {len(self._formulas)} formulas)"
+        )

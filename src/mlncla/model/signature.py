@@ -1,0 +1,154 @@
+"""Domains (types with their constants) and predicate declarations.
+
+A domain is *declared* when the model lists its constants (``person = {Anna, Bob}``, or
+``n = {1,...,5}``): it is then finite and closed, and a constant outside it is an error.
+Other domains (named only in predicate declarations) are open: they collect constants from
+formulas and evidence, in order of first appearance.
+"""
+
+from __future__ import annotations
+
+import difflib
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+
+from mlncla.errors import SourceSpan
+
+__all__ = ["Domain", "PredicateDecl", "Signature", "closest"]
+
+
+def closest(name: str, candidates: Iterable[str]) -> str | None:
+    """The candidate most similar to ``name`` (case-insensitive), if any is close enough."""
+    pool = list(candidates)
+    lowered = {c.lower(): c for c in pool}
+    match = difflib.get_close_matches(name.lower(), list(lowered), n=1, cutoff=0.6)
+    return lowered[match[0]] if match else None
+
+
+@dataclass(frozen=True, slots=True)
+class Domain:
+    """A type: its name, its constants in order, and whether the model declared it."""
+
+    name: str
+    constants: tuple[str, ...]
+    declared: bool = False
+    span: SourceSpan | None = field(default=None, compare=False, repr=False)
+
+    def __len__(self) -> int:
+        return len(self.constants)
+
+
+@dataclass(frozen=True, slots=True)
+class PredicateDecl:
+    """``Name(domain, ...)``; ``block`` is the index of the argument marked ``!``, if any.
+
+    A ``!`` block means: for every combination of the other arguments, exactly one value of
+    the marked argument makes the atom true (``Outcome(throw, face!)``).
+    """
+
+    name: str
+    domains: tuple[str, ...]
+    block: int | None = None
+    span: SourceSpan | None = field(default=None, compare=False, repr=False)
+
+    @property
+    def arity(self) -> int:
+        return len(self.domains)
+
+
+@dataclass(frozen=True)
+class Signature:
+    """Domains and predicates, each in declaration order. Immutable: ``with_*`` returns new.
+
+    >>> sig = Signature().with_domain(Domain("person", ("Anna", "Bob"), declared=True))
+    >>> sig = sig.with_predicate(PredicateDecl("Smokes", ("person",)))
+    >>> sig.constant_index("person")["Bob"]
+    1
+    """
+
+    domains: tuple[Domain, ...] = ()
+    predicates: tuple[PredicateDecl, ...] = ()
+    _domain_map: dict[str, Domain] = field(init=False, repr=False, compare=False)
+    _predicate_map: dict[str, PredicateDecl] = field(init=False, repr=False, compare=False)
+    _index_cache: dict[str, dict[str, int]] = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_domain_map", {d.name: d for d in self.domains})
+        object.__setattr__(self, "_predicate_map", {p.name: p for p in self.predicates})
+        object.__setattr__(self, "_index_cache", {})
+        if len(self._domain_map) != len(self.domains):
+            raise ValueError("duplicate domain names in a Signature")
+        if len(self._predicate_map) != len(self.predicates):
+            raise ValueError("duplicate predicate names in a Signature")
+
+    # -- lookups -------------------------------------------------------------------------
+    def has_domain(self, name: str) -> bool:
+        return name in self._domain_map
+
+    def domain(self, name: str) -> Domain:
+        return self._domain_map[name]
+
+    def has_predicate(self, name: str) -> bool:
+        return name in self._predicate_map
+
+    def predicate(self, name: str) -> PredicateDecl:
+        return self._predicate_map[name]
+
+    def constant_index(self, domain: str) -> Mapping[str, int]:
+        """Constant name -> position in its domain (cached)."""
+        index = self._index_cache.get(domain)
+        if index is None:
+            index = {c: i for i, c in enumerate(self._domain_map[domain].constants)}
+            self._index_cache[domain] = index
+        return index
+
+    def domain_sizes(self, predicate: str) -> tuple[int, ...]:
+        return tuple(len(self._domain_map[d]) for d in self._predicate_map[predicate].domains)
+
+    # -- construction --------------------------------------------------------------------
+    def with_domain(self, domain: Domain) -> Signature:
+        """Add a domain, or replace the one with the same name."""
+        if domain.name in self._domain_map:
+            domains = tuple(domain if d.name == domain.name else d for d in self.domains)
+        else:
+            domains = (*self.domains, domain)
+        return Signature(domains, self.predicates)
+
+    def with_predicate(self, predicate: PredicateDecl) -> Signature:
+        """Add a predicate (its domains are created, open and empty, if unknown)."""
+        sig = self
+        for name in predicate.domains:
+            if not sig.has_domain(name):
+                sig = sig.with_domain(Domain(name, ()))
+        if predicate.name in sig._predicate_map:
+            preds = tuple(predicate if p.name == predicate.name else p for p in sig.predicates)
+        else:
+            preds = (*sig.predicates, predicate)
+        return Signature(sig.domains, preds)
+
+    def with_constants(self, additions: Mapping[str, Iterable[str]]) -> Signature:
+        """Append constants to domains (known constants are skipped; order is kept).
+
+        This is also how a cumulative learner grows *declared* domains on purpose; the
+        parsers refuse constants outside a declared domain before they get here.
+        """
+        if not additions:
+            return self
+        domains = []
+        changed = False
+        for d in self.domains:
+            extra = additions.get(d.name)
+            if extra is None:
+                domains.append(d)
+                continue
+            known = self.constant_index(d.name)
+            new = tuple(dict.fromkeys(c for c in extra if c not in known))
+            if new:
+                changed = True
+                domains.append(Domain(d.name, d.constants + new, d.declared, d.span))
+            else:
+                domains.append(d)
+        unknown = set(additions) - set(self._domain_map)
+        if unknown:
+            raise KeyError(f"unknown domain(s): {sorted(unknown)}")
+        return Signature(tuple(domains), self.predicates) if changed else self

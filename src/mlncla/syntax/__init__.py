@@ -1,0 +1,23 @@
+"""Syntax layer: Alchemy ``.mln``/``.db`` text <-> model objects (lark grammars, printer)."""
+
+from mlncla.syntax.db_parser import load_database, parse_database
+from mlncla.syntax.mln_parser import load_mln, parse_mln
+from mlncla.syntax.printer import (
+    format_database,
+    format_formula,
+    format_literal,
+    format_mln,
+    format_term,
+)
+
+__all__ = [
+    "format_database",
+    "format_formula",
+    "format_literal",
+    "format_mln",
+    "format_term",
+    "load_database",
+    "load_mln",
+    "parse_database",
+    "parse_mln",
+]

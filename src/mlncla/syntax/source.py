@@ -1,0 +1,125 @@
+"""Reading source files and turning lark's exceptions into mlncla errors with positions."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+from lark import Token
+from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken
+
+from mlncla.errors import InputFileError, MlnSyntaxError, SourceSpan
+
+__all__ = ["SourceText", "read_source", "syntax_error"]
+
+# How a terminal is shown to a user in "expected ..." lists.
+_TERMINAL_NAMES = {
+    "_AND": "'^'",
+    "_OR": "'v'",
+    "_IMPLIES": "'=>'",
+    "_IFF": "'<=>'",
+    "_LPAR": "'('",
+    "_RPAR": "')'",
+    "_RBRACE": "'}'",
+    "_COMMA": "','",
+    "_NL": "end of line",
+    "$END": "end of file",
+    "BANG": "'!'",
+    "PLUS": "'+'",
+    "STAR": "'*'",
+    "EQUALS": "'='",
+    "NOT_EQUALS": "'!='",
+    "FULLSTOP": "'.'",
+    "DOTS": "'...'",
+    "NAME": "a name",
+    "STRING": "a quoted constant",
+    "INT": "an integer",
+    "NUMBER": "a weight",
+    "QUANTIFIER": "EXIST/FORALL",
+    "TYPE_OPEN": "'= {'",
+    "INCLUDE": "#include",
+    "MARK": "'!' or '?'",
+    "LOGX": "logx(...)",
+}
+
+
+class SourceText:
+    """The text of one source, split into lines for error excerpts."""
+
+    __slots__ = ("lines", "path", "text")
+
+    def __init__(self, text: str, path: str = "<string>") -> None:
+        self.text = text
+        self.path = path
+        self.lines = text.splitlines()
+
+    def span(self, line: int, column: int, end_column: int | None = None) -> SourceSpan:
+        line_text = self.lines[line - 1] if 0 < line <= len(self.lines) else ""
+        return SourceSpan(self.path, line, column, end_column, line_text)
+
+    def token_span(self, token: Token) -> SourceSpan:
+        line = token.line if token.line is not None else 1
+        column = token.column if token.column is not None else 1
+        end = token.end_column if token.end_line == token.line else None
+        return self.span(line, column, end)
+
+
+def read_source(path: str | Path) -> SourceText:
+    """Read a UTF-8 file; missing or unreadable files raise :class:`InputFileError`."""
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InputFileError(
+            f"file not found: {p}", hint="check the path (relative paths start at the cwd)"
+        ) from None
+    except IsADirectoryError:
+        raise InputFileError(f"{p} is a directory, not a file") from None
+    except UnicodeDecodeError as exc:
+        raise InputFileError(
+            f"{p} is not UTF-8 text (byte {exc.start})", hint="save the file as UTF-8"
+        ) from None
+    except OSError as exc:
+        raise InputFileError(f"cannot read {p}: {exc.strerror}") from None
+    return SourceText(text, str(path))
+
+
+def _expected(names: Sequence[str]) -> str:
+    shown = sorted({_TERMINAL_NAMES.get(n, n) for n in names if not n.startswith("__")})
+    if not shown:
+        return ""
+    if len(shown) > 8:
+        shown = [*shown[:8], "..."]
+    return "expected " + ", ".join(shown)
+
+
+def syntax_error(source: SourceText, error: UnexpectedInput) -> MlnSyntaxError:
+    """Translate a lark parse failure into an :class:`MlnSyntaxError` with a caret."""
+    line = getattr(error, "line", None) or 1
+    column = getattr(error, "column", None) or 1
+    if isinstance(error, UnexpectedCharacters):
+        char = source.text[error.pos_in_stream] if error.pos_in_stream is not None else "?"
+        return MlnSyntaxError(
+            f"unexpected character {char!r}",
+            span=source.span(line, column),
+            hint=_expected(sorted(error.allowed or ())) or None,
+        )
+    if isinstance(error, UnexpectedToken):
+        token = error.token
+        if token.type == "$END":
+            last = max(len(source.lines), 1)
+            span = source.span(last, len(source.lines[-1]) + 1 if source.lines else 1)
+            what = "unexpected end of file"
+        else:
+            span = source.token_span(token)
+            shown = "end of line" if token.type == "_NL" else repr(str(token))
+            what = f"unexpected {shown}"
+        return MlnSyntaxError(what, span=span, hint=_expected(sorted(error.expected)) or None)
+    if isinstance(error, UnexpectedEOF):
+        last = max(len(source.lines), 1)
+        return MlnSyntaxError(
+            "unexpected end of file",
+            span=source.span(last, 1),
+            hint=_expected(sorted(error.expected)) or None,
+        )
+    return MlnSyntaxError(str(error), span=source.span(line, column))
