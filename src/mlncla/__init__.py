@@ -9,6 +9,7 @@ from mlncla.syntax import (
     format_database,
     format_mln,
     load_database,
+    load_evidence,
     load_mln,
     parse_database,
     parse_mln,

@@ -25,6 +25,13 @@ def register(commands: Any) -> None:
     )
     parser.add_argument("model", type=Path, metavar="MODEL.mln")
     parser.add_argument("databases", type=Path, nargs="*", metavar="DB")
+    parser.add_argument(
+        "-q",
+        "--query",
+        default="",
+        metavar="PRED[,PRED]",
+        help="query predicates (open world, as in inference)",
+    )
     parser.add_argument("--format", choices=("text", "json"), default="text")
     parser.set_defaults(run=run)
 
@@ -141,7 +148,8 @@ def _text(summary: dict[str, Any]) -> str:
 def run(args: argparse.Namespace) -> int:
     mln = load_mln(args.model)
     databases = [load_database(path) for path in args.databases]
-    evidence = Evidence.from_databases(mln.signature, databases)
+    query = [name.strip() for name in args.query.split(",") if name.strip()]
+    evidence = Evidence.from_databases(mln.signature, databases, query=query)
     summary = summarise(args.model, mln, evidence, list(args.databases))
     if args.format == "json":
         print(json.dumps(summary, indent=2))

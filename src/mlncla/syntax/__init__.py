@@ -1,6 +1,6 @@
 """Syntax layer: Alchemy ``.mln``/``.db`` text <-> model objects (lark grammars, printer)."""
 
-from mlncla.syntax.db_parser import load_database, parse_database
+from mlncla.syntax.db_parser import load_database, load_evidence, parse_database
 from mlncla.syntax.mln_parser import load_mln, parse_mln
 from mlncla.syntax.printer import (
     format_database,
@@ -17,6 +17,7 @@ __all__ = [
     "format_mln",
     "format_term",
     "load_database",
+    "load_evidence",
     "load_mln",
     "parse_database",
     "parse_mln",

@@ -7,6 +7,7 @@ integers.
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Sequence
 from functools import lru_cache
 from pathlib import Path
 
@@ -14,10 +15,12 @@ from lark import Lark, Token, Transformer
 from lark.exceptions import UnexpectedInput, VisitError
 
 from mlncla.errors import MlnclaError, MlnSyntaxError, SourceSpan, UnsupportedSyntaxError
-from mlncla.model.evidence import Database, GroundLiteral, Truth
+from mlncla.model.evidence import Database, Evidence, GroundLiteral, Truth
+from mlncla.model.mln import MLN
+from mlncla.model.signature import Signature
 from mlncla.syntax.source import SourceText, read_source, syntax_error
 
-__all__ = ["load_database", "parse_database"]
+__all__ = ["load_database", "load_evidence", "parse_database"]
 
 _MARKS = {None: Truth.TRUE, "!": Truth.FALSE, "?": Truth.UNKNOWN}
 
@@ -135,3 +138,28 @@ def load_database(path: str | Path) -> Database:
     InputFileError, MlnSyntaxError, UnsupportedSyntaxError
     """
     return _parse(read_source(path))
+
+
+def load_evidence(
+    model: MLN | Signature,
+    paths: Sequence[str | Path],
+    *,
+    query: Iterable[str] = (),
+    open_world: Iterable[str] = (),
+    closed_world: Iterable[str] = (),
+) -> Evidence:
+    """Read evidence databases and validate them against a model, as Alchemy's ``-e``.
+
+    Raises
+    ------
+    InputFileError, MlnSyntaxError, SemanticError
+        With the file, line and column of the offending literal.
+    """
+    signature = model.signature if isinstance(model, MLN) else model
+    return Evidence.from_databases(
+        signature,
+        [load_database(p) for p in paths],
+        query=query,
+        open_world=open_world,
+        closed_world=closed_world,
+    )

@@ -1,0 +1,73 @@
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from mlncla.syntax import format_mln, parse_mln
+
+MODEL = """
+category = {Animal, Tool}
+affordance = {Ride, Grasp}
+IsA(object, category)
+HasAffordance(object, affordance)
+Smokes(object)
+0.5 IsA(o, +c) => HasAffordance(o, +a)
+-0.3 HasAffordance(o, a)
+Smokes(o).
+"""
+
+
+def test_templates_expand_in_row_major_order_with_bindings() -> None:
+    mln = parse_mln(MODEL)
+    assert len(mln) == 4 + 1 + 1
+    assert [f.binding for f in mln.formulas[:2]] == [
+        (("c", "Animal"), ("a", "Ride")),
+        (("c", "Animal"), ("a", "Grasp")),
+    ]
+    assert mln.weights.tolist() == [0.5, 0.5, 0.5, 0.5, -0.3, 0.0]
+    assert mln.hard.tolist() == [False] * 5 + [True]
+
+
+def test_new_constants_expand_into_new_formulas_and_keep_learned_weights() -> None:
+    mln = parse_mln(MODEL)
+    learned = mln.with_weights(np.arange(len(mln), dtype=float))
+    bigger = learned.signature.with_constants({"affordance": ["Lift"]})
+    grown = learned.with_signature(bigger)
+    assert len(grown) == 6 + 2
+    old = {
+        (f.template, f.binding): w for f, w in zip(learned.formulas, learned.weights, strict=True)
+    }
+    for f, w in zip(grown.formulas, grown.weights, strict=True):
+        if (f.template, f.binding) in old:
+            assert w == old[(f.template, f.binding)]
+        else:
+            assert dict(f.binding)["a"] == "Lift"
+            assert w == 0.5
+
+
+def test_with_weights_validates_and_round_trips_through_text() -> None:
+    mln = parse_mln(MODEL)
+    with pytest.raises(ValueError, match="expected 6 weights"):
+        mln.with_weights([1.0])
+    with pytest.raises(ValueError, match="finite"):
+        mln.with_weights([np.nan, 0, 0, 0, 0, 0])
+    learned = mln.with_weights([1.25, -2e-7, 3.0, 0.5, 4.0, 0.0])
+    text = format_mln(learned)
+    assert "1.25 IsA(o, Animal) => HasAffordance(o, Ride)" in text
+    assert "-2e-07 IsA(o, Animal) => HasAffordance(o, Grasp)" in text
+    assert "4.0 HasAffordance(o, a)" in text
+    reread = parse_mln(text)
+    assert np.array_equal(reread.weights, learned.weights)
+    assert [f.formula for f in reread.formulas] == [f.formula for f in learned.formulas]
+
+
+def test_expanded_printing_keeps_untrained_template_compact() -> None:
+    mln = parse_mln(MODEL)
+    assert "0.5 IsA(o, +c) => HasAffordance(o, +a)" in format_mln(mln)
+    assert format_mln(mln, expand=True).count("=> HasAffordance(o, ") == 4
+
+
+def test_weights_are_read_only() -> None:
+    mln = parse_mln(MODEL)
+    with pytest.raises(ValueError):
+        mln.weights[0] = 1.0
