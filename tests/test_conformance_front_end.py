@@ -10,8 +10,14 @@ import pytest
 
 from mlncla.errors import UndeclaredPredicateError
 from mlncla.model import Evidence
-from mlncla.syntax import format_database, format_mln, load_database, load_mln, parse_database
-from mlncla.syntax import parse_mln
+from mlncla.syntax import (
+    format_database,
+    format_mln,
+    load_database,
+    load_mln,
+    parse_database,
+    parse_mln,
+)
 from tests.conftest import GOLDEN, SHARED, conformance_cases
 
 CASES = conformance_cases()
