@@ -24,7 +24,7 @@ LAYERS = [
     "experiments",
     "cli",
 ]
-ROOT_MODULES = {"errors", "version"}
+ROOT_MODULES = {"errors", "registry", "version"}
 PRINTING_LAYERS = {"cli", "experiments"}
 
 

@@ -17,7 +17,11 @@ __all__ = [
     "DeclarationError",
     "DomainError",
     "EvidenceError",
+    "GroundingError",
+    "GroundingLimitError",
+    "HardConstraintError",
     "IncludeError",
+    "InferenceError",
     "InputFileError",
     "MlnSyntaxError",
     "MlnclaError",
@@ -159,3 +163,19 @@ class ContradictoryEvidenceError(EvidenceError):
 
 class BlockConstraintError(EvidenceError):
     """A ``!`` (exactly-one) block has more than one true atom."""
+
+
+class GroundingError(MlnclaError, ValueError):
+    """The model cannot be grounded against this evidence."""
+
+
+class GroundingLimitError(GroundingError):
+    """Grounding would exceed the configured size limit."""
+
+
+class HardConstraintError(GroundingError):
+    """The evidence (or the hard formulas together) violates a hard formula."""
+
+
+class InferenceError(MlnclaError, ValueError):
+    """Inference was asked something it cannot answer (unknown atom, bad option)."""

@@ -41,7 +41,7 @@ __all__ = [
     "format_weight",
 ]
 
-_BARE_CONSTANT = re.compile(r"[A-Z_][A-Za-z0-9_]*|-?(0|[1-9][0-9]*)")
+_BARE_CONSTANT = re.compile(r"[A-Z_][A-Za-z0-9_]*|0|-?[1-9][0-9]*")  # "-0" reads as "0"
 _KEYWORDS = {"EXIST", "Exist", "exist", "FORALL", "Forall", "forall", "v"}
 
 # Binding strength of each connective; larger binds tighter.
@@ -57,6 +57,13 @@ def format_term(term: Term) -> str:
     if '"' in name or "\n" in name:
         raise ValueError(f"constant {name!r} cannot be written in Alchemy syntax")
     return f'"{name}"'
+
+
+def _equality(left: Term, right: Term, symbol: str) -> str:
+    for term in (left, right):
+        if isinstance(term, Variable) and term.plus:
+            raise ValueError(f"'+{term.name}' in an equality cannot be written in Alchemy syntax")
+    return f"{format_term(left)} {symbol} {format_term(right)}"
 
 
 def _atom(atom: Atom) -> str:
@@ -83,9 +90,9 @@ def _format(node: Formula, context: int, *, top: bool = False) -> str:
         case Atom():
             return _atom(node)
         case Equals(left, right):
-            return f"{format_term(left)} = {format_term(right)}"
+            return _equality(left, right, "=")
         case Not(Equals(left, right)):
-            return f"{format_term(left)} != {format_term(right)}"
+            return _equality(left, right, "!=")
         case Not(operand):
             return "!" + _format(operand, _NOT)
         case And(operands) | Or(operands):

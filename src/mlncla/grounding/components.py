@@ -1,0 +1,72 @@
+"""Connected components of the ground network over its unknown atoms.
+
+Two unknown atoms are connected when they share a factor or an exactly-one block. Given
+the evidence, components are independent, so each is solved on its own: exactly when it is
+small, by sampling otherwise. In the affordance MLN every query atom is its own component.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+
+from mlncla.grounding.network import GroundNetwork
+
+__all__ = ["Components", "find_components"]
+
+
+@dataclass(frozen=True, eq=False)
+class Components:
+    """``variables`` are the unknown atoms; everything else is indexed by variable."""
+
+    variables: NDArray[np.int64]  # atom id of each variable
+    variable_of_atom: NDArray[np.int64]  # atom id -> variable index, -1 if known
+    component_of_variable: NDArray[np.int64]
+    component_of_factor: NDArray[np.int64]
+    component_of_block: NDArray[np.int64]
+    sizes: NDArray[np.int64]  # variables per component
+
+    @property
+    def count(self) -> int:
+        return len(self.sizes)
+
+    def variables_of(self, component: int) -> NDArray[np.int64]:
+        return np.flatnonzero(self.component_of_variable == component)
+
+
+def find_components(network: GroundNetwork) -> Components:
+    variables = network.unknown_atoms()
+    variable_of_atom = np.full(network.index.size, -1, dtype=np.int64)
+    variable_of_atom[variables] = np.arange(len(variables), dtype=np.int64)
+    n_var, n_fac, n_blk = len(variables), network.factor_count, network.block_count
+    literal_var = variable_of_atom[network.literal_atom]
+    if np.any(literal_var < 0):
+        raise AssertionError("a factor refers to an atom fixed by evidence")
+    literal_factor = network.literal_factor()
+    block_of_atom = np.repeat(np.arange(n_blk, dtype=np.int64), np.diff(network.block_ptr))
+    rows = np.concatenate((literal_var, variable_of_atom[network.block_atoms]))
+    columns = np.concatenate((n_var + literal_factor, n_var + n_fac + block_of_atom))
+    size = n_var + n_fac + n_blk
+    graph = coo_matrix((np.ones(len(rows), dtype=np.int8), (rows, columns)), shape=(size, size))
+    _, labels = connected_components(graph, directed=False)
+    # Relabel so components are numbered by their first variable.
+    var_labels = labels[:n_var]
+    unique, first, inverse = np.unique(var_labels, return_index=True, return_inverse=True)
+    order = np.argsort(first)
+    rank = np.empty_like(order)
+    rank[order] = np.arange(len(order))
+    component_of_variable = rank[inverse].astype(np.int64)
+    lookup = np.full(labels.max() + 1 if size else 0, -1, dtype=np.int64)
+    lookup[unique] = rank
+    return Components(
+        variables=variables,
+        variable_of_atom=variable_of_atom,
+        component_of_variable=component_of_variable,
+        component_of_factor=lookup[labels[n_var : n_var + n_fac]],
+        component_of_block=lookup[labels[n_var + n_fac :]],
+        sizes=np.bincount(component_of_variable, minlength=len(unique)).astype(np.int64),
+    )

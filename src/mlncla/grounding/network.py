@@ -1,0 +1,85 @@
+"""The ground network: formula groundings that evidence leaves undecided, as CSR arrays.
+
+A *factor* is one grounding of one formula; it is true iff all its clauses are (weights
+belong to formulas, never split over clauses). Only undecided factors are stored; those
+decided by evidence are counted per formula in ``true_counts``/``false_counts``.
+
+Layout (all numpy, no per-grounding objects)::
+
+    factor_formula[f]                 formula index of factor f
+    factor_multiplicity[f]            identical groundings merged into f
+    factor_clause_ptr[f]:[f+1]        its clauses
+    clause_literal_ptr[c]:[c+1]       the literals of clause c
+    literal_atom[l], literal_positive[l]
+    block_ptr[b]:[b+1] -> block_atoms  exactly-one blocks over unknown atoms
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from mlncla.model.evidence import AtomIndex
+from mlncla.model.mln import MLN
+
+__all__ = ["GroundNetwork"]
+
+
+@dataclass(frozen=True, eq=False)
+class GroundNetwork:
+    mln: MLN
+    index: AtomIndex
+    evidence: NDArray[np.int8]
+    factor_formula: NDArray[np.int64]
+    factor_multiplicity: NDArray[np.float64]
+    factor_clause_ptr: NDArray[np.int64]
+    clause_literal_ptr: NDArray[np.int64]
+    literal_atom: NDArray[np.int64]
+    literal_positive: NDArray[np.bool_]
+    block_ptr: NDArray[np.int64]
+    block_atoms: NDArray[np.int64]
+    true_counts: NDArray[np.float64]
+    false_counts: NDArray[np.float64]
+
+    @property
+    def factor_count(self) -> int:
+        return len(self.factor_formula)
+
+    @property
+    def clause_count(self) -> int:
+        return len(self.clause_literal_ptr) - 1
+
+    @property
+    def literal_count(self) -> int:
+        return len(self.literal_atom)
+
+    @property
+    def block_count(self) -> int:
+        return len(self.block_ptr) - 1
+
+    @property
+    def factor_hard(self) -> NDArray[np.bool_]:
+        return self.mln.hard[self.factor_formula]
+
+    def factor_weights(self, weights: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
+        """Weight of each factor: its formula's weight times its multiplicity."""
+        w = self.mln.weights if weights is None else np.asarray(weights, dtype=np.float64)
+        return w[self.factor_formula] * self.factor_multiplicity
+
+    def unknown_atoms(self) -> NDArray[np.int64]:
+        return np.flatnonzero(self.evidence == -1).astype(np.int64)
+
+    def factor_atoms(self, factor: int) -> NDArray[np.int64]:
+        """Distinct atoms of one factor."""
+        first = self.clause_literal_ptr[self.factor_clause_ptr[factor]]
+        last = self.clause_literal_ptr[self.factor_clause_ptr[factor + 1]]
+        return np.unique(self.literal_atom[first:last])
+
+    def literal_factor(self) -> NDArray[np.int64]:
+        """For every literal, the factor it belongs to."""
+        clause_factor = np.repeat(
+            np.arange(self.factor_count, dtype=np.int64), np.diff(self.factor_clause_ptr)
+        )
+        return np.repeat(clause_factor, np.diff(self.clause_literal_ptr))

@@ -1,0 +1,92 @@
+"""Gibbs sampling: each sweep resamples every variable from its conditional distribution.
+
+A variable outside blocks is flipped with probability P(x') / (P(x) + P(x')), computed
+from the change of the soft score; a flip that would make a hard factor false is never
+taken. An exactly-one block is resampled as a whole: the true member is drawn from the
+distribution over members (each evaluated by a swap).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from mlncla.inference.state import (
+    BPTR,
+    BTRUE,
+    BVAR,
+    CNT,
+    RNG,
+    SCORE,
+    VBLK,
+    X,
+    flip,
+    move,
+    next_uniform,
+)
+
+__all__ = ["gibbs_sweeps"]
+
+
+@njit(cache=True)
+def _resample_block(b, S, D):  # type: ignore[no-untyped-def]
+    start, stop = S[BPTR][b], S[BPTR][b + 1]
+    m = stop - start
+    scores = np.empty(m)
+    hard = np.empty(m, dtype=np.int64)
+    for k in range(m):
+        v = S[BVAR][start + k]
+        if D[X][v] == 0:
+            move(v, S, D)
+        scores[k] = D[SCORE][0]
+        hard[k] = D[CNT][1]
+    fewest = hard.min()
+    top = -np.inf
+    for k in range(m):
+        if hard[k] == fewest and scores[k] > top:
+            top = scores[k]
+    total = 0.0
+    for k in range(m):
+        if hard[k] == fewest:
+            total += np.exp(scores[k] - top)
+    u = next_uniform(D[RNG]) * total
+    chosen = m - 1
+    for k in range(m):
+        if hard[k] == fewest:
+            u -= np.exp(scores[k] - top)
+            if u < 0.0:
+                chosen = k
+                break
+    v = S[BVAR][start + chosen]
+    if D[X][v] == 0:
+        move(v, S, D)
+    D[BTRUE][b] = v
+
+
+@njit(cache=True)
+def gibbs_sweeps(S, D, chain, first_row):  # type: ignore[no-untyped-def]
+    """One sweep per chain row from ``first_row`` on; each row gets the world after it."""
+    n_var = len(D[X])
+    vblk, bptr, bvar = S[VBLK], S[BPTR], S[BVAR]
+    for row in range(first_row, len(chain)):
+        for v in range(n_var):
+            b = vblk[v]
+            if b >= 0:
+                if bvar[bptr[b]] == v:
+                    _resample_block(b, S, D)
+                continue
+            score_before = D[SCORE][0]
+            hard_before = D[CNT][1]
+            flip(v, S, D)
+            hard_after = D[CNT][1]
+            if hard_after > hard_before:
+                flip(v, S, D)
+                continue
+            if hard_after < hard_before:
+                continue
+            delta = D[SCORE][0] - score_before
+            keep = 1.0 / (1.0 + np.exp(-delta))
+            if next_uniform(D[RNG]) >= keep:
+                flip(v, S, D)
+        chain[row, :] = D[X]
+    return 0

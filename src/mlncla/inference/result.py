@@ -1,0 +1,71 @@
+"""What inference returns: per-atom answers, the diagnostics, and Alchemy's .result text."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from mlncla.grounding.components import Components
+from mlncla.grounding.network import GroundNetwork
+from mlncla.model.evidence import AtomIndex
+
+__all__ = ["Diagnostics", "InferenceResult"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class Diagnostics:
+    """How the answer was obtained.
+
+    ``effective_samples`` holds, per query atom, the effective sample size of its sampled
+    marginal (``inf`` for atoms solved exactly). ``unsatisfied_hard`` counts hard ground
+    formulas false in the final (or MAP) state of sampled components.
+    """
+
+    method: str
+    wall_time: float
+    components: int
+    largest_component: int
+    exact_components: int
+    sampled_components: int
+    factors: int
+    clauses: int
+    literals: int
+    samples: int = 0
+    burn_in: int = 0
+    unsatisfied_hard: int = 0
+    effective_samples: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))
+
+
+@dataclass(frozen=True, eq=False)
+class InferenceResult:
+    """Marginals (or a MAP state) of the unknown ground atoms of the query predicates."""
+
+    index: AtomIndex
+    atoms: NDArray[np.int64]
+    probabilities: NDArray[np.float64]
+    state: NDArray[np.int8] | None
+    exact: NDArray[np.bool_]
+    diagnostics: Diagnostics
+    network: GroundNetwork
+    components: Components
+    weights: NDArray[np.float64]
+
+    def names(self) -> list[str]:
+        return [self.index.format_atom(int(a)) for a in self.atoms]
+
+    def marginals(self) -> dict[str, float]:
+        """``{"Smokes(Bob)": 0.85, ...}`` in atom-id order."""
+        return dict(zip(self.names(), (float(p) for p in self.probabilities), strict=True))
+
+    def probability(self, atom: str) -> float:
+        return self.marginals()[atom]
+
+    def format_result(self) -> str:
+        """Alchemy's ``.result`` format: ``Atom(A,B) 0.8123`` per line (0/1 for MAP)."""
+        if self.state is not None:
+            values = [str(int(v)) for v in self.state]
+        else:
+            values = [f"{p:.6g}" for p in self.probabilities]
+        return "".join(f"{n} {v}\n" for n, v in zip(self.names(), values, strict=True))
