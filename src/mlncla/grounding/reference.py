@@ -170,7 +170,7 @@ def enumerate_worlds(
     if len(unknown) > max_unknown:
         raise ValueError(f"{len(unknown)} unknown atoms; enumeration limited to {max_unknown}")
     groundings = [_bindings(mln, i, evidence) for i in range(len(mln))]
-    blocks = []
+    blocks: list[list[int]] = []
     for decl in evidence.signature.predicates:
         if decl.block is None:
             continue
