@@ -13,7 +13,7 @@ __all__ = ["build_parser", "main"]
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from mlncla.cli import check
+    from mlncla.cli import check, infer
 
     parser = argparse.ArgumentParser(
         prog="mlncla",
@@ -22,6 +22,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"mlncla {__version__}")
     commands = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     check.register(commands)
+    infer.register(commands)
     return parser
 
 

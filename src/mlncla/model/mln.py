@@ -73,7 +73,9 @@ class MLN:
     """Formulas with float64 weights and hard flags over a :class:`Signature`.
 
     Build one with :meth:`from_templates` (or by parsing a ``.mln`` file); change one with
-    the ``with_*`` methods, which return a new MLN.
+    the ``with_*`` methods, which return a new MLN. The formulas of each template are
+    contiguous and in expansion order (row-major over the ``+`` variables' domains); the
+    grounder relies on it, so construct MLNs through these methods.
 
     Examples
     --------
@@ -126,6 +128,9 @@ class MLN:
         new combination starts at its template's weight.
         """
         previous = {(f.template, f.binding): i for i, f in enumerate(self._formulas)}
+        by_template: list[list[int]] = [[] for _ in self._templates]
+        for i, f in enumerate(self._formulas):
+            by_template[f.template].append(i)
         formulas: list[MLNFormula] = []
         weights: list[float] = []
         hard: list[bool] = []
@@ -135,12 +140,28 @@ class MLN:
                 name: signature.domain(var_domains[name]).constants
                 for name in template.plus_variables
             }
+            if by_template[index] and self._same_pools(template, pools):
+                # Nothing new to expand (the usual case: evidence adds objects, not
+                # affordances): keep the formulas and their weights as they are.
+                members = by_template[index]
+                formulas.extend(self._formulas[i] for i in members)
+                weights.extend(self._weights[members].tolist())
+                hard.extend(self._hard[members].tolist())
+                continue
             for binding, formula in expand_template(template.formula, pools):
                 old = previous.get((index, binding))
                 formulas.append(MLNFormula(formula, index, binding))
                 weights.append(template.initial_weight if old is None else self._weights[old])
                 hard.append(template.hard)
         return MLN(signature, self._templates, formulas, weights, hard)
+
+    def _same_pools(self, template: FormulaTemplate, pools: dict[str, tuple[str, ...]]) -> bool:
+        var_domains = dict(template.variable_domains)
+        return all(
+            self._signature.has_domain(var_domains[name])
+            and self._signature.domain(var_domains[name]).constants == constants
+            for name, constants in pools.items()
+        )
 
     def with_weights(self, weights: ArrayLike) -> MLN:
         """Same formulas with new weights (templates without ``+`` take their formula's)."""

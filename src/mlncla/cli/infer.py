@@ -1,0 +1,118 @@
+"""``mlncla infer MODEL.mln -e EV.db -q Pred``: marginals or MAP, Alchemy's .result format."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+from mlncla.cli.progress import progress_bar
+from mlncla.inference import explain, infer
+from mlncla.syntax import load_evidence, load_mln
+
+__all__ = ["register"]
+
+
+def _predicates(text: str) -> list[str]:
+    return [name.strip() for name in text.split(",") if name.strip()]
+
+
+def register(commands: Any) -> None:
+    parser = commands.add_parser(
+        "infer",
+        help="marginal probabilities (or the MAP state) of query predicates",
+        description="Ground MODEL.mln against the evidence and answer the query: exactly "
+        "on components small enough to enumerate, by MC-SAT otherwise (--method auto).",
+    )
+    parser.add_argument("model", type=Path, metavar="MODEL.mln")
+    parser.add_argument("-e", "--evidence", type=Path, action="append", default=[], metavar="EV.db")
+    parser.add_argument("-q", "--query", type=_predicates, required=True, metavar="PRED[,PRED]")
+    parser.add_argument(
+        "--method", default="auto", choices=("auto", "exact", "mcsat", "gibbs", "map")
+    )
+    parser.add_argument("--samples", type=int, default=1000, help="samples (MC-SAT, Gibbs)")
+    parser.add_argument("--burn-in", type=int, default=100)
+    parser.add_argument("--seed", type=int, default=None)
+    parser.add_argument(
+        "--exact-max-atoms",
+        type=int,
+        default=20,
+        help="enumerate components with at most this many unknown atoms (default 20)",
+    )
+    parser.add_argument("-o", "--output", type=Path, default=None, metavar="OUT")
+    parser.add_argument("--format", choices=("result", "json"), default="result")
+    parser.add_argument(
+        "--explain",
+        action="append",
+        default=[],
+        metavar="ATOM",
+        help="explain one atom's probability, e.g. 'HasAffordance(Banjo,Play)'",
+    )
+    parser.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    mln = load_mln(args.model)
+    evidence = load_evidence(mln, args.evidence, query=args.query)
+    with progress_bar("sampling") as progress:
+        result = infer(
+            mln,
+            evidence,
+            query=args.query,
+            method=args.method,
+            samples=args.samples,
+            burn_in=args.burn_in,
+            seed=args.seed,
+            exact_max_atoms=args.exact_max_atoms,
+            progress=progress,
+        )
+    explanations = [explain(result, atom.replace(" ", "")) for atom in args.explain]
+    if args.format == "json":
+        d = result.diagnostics
+        payload: dict[str, Any] = {
+            "method": args.method,
+            "marginals" if result.state is None else "map_state": (
+                result.marginals()
+                if result.state is None
+                else dict(zip(result.names(), (int(v) for v in result.state), strict=True))
+            ),
+            "diagnostics": {
+                "wall_time": d.wall_time,
+                "components": d.components,
+                "largest_component": d.largest_component,
+                "exact_components": d.exact_components,
+                "sampled_components": d.sampled_components,
+                "factors": d.factors,
+                "clauses": d.clauses,
+                "literals": d.literals,
+                "samples": d.samples,
+                "burn_in": d.burn_in,
+                "unsatisfied_hard": d.unsatisfied_hard,
+            },
+            "explanations": [
+                {
+                    "atom": e.atom,
+                    "probability": e.probability,
+                    "log_odds": e.log_odds,
+                    "exact": e.exact,
+                    "terms": [
+                        {"formula": t.text, "weight": t.weight, "contribution": t.contribution}
+                        for t in e.terms
+                    ],
+                }
+                for e in explanations
+            ],
+        }
+        text = json.dumps(payload, indent=2) + "\n"
+    else:
+        text = result.format_result()
+    if args.output is not None:
+        args.output.write_text(text)
+    else:
+        sys.stdout.write(text)
+    if args.format == "result":
+        for e in explanations:
+            print(e.format(), file=sys.stderr if args.output is None else sys.stdout)
+    return 0

@@ -1,0 +1,129 @@
+"""Why an atom got its probability: the ground formulas that touch it and their pull.
+
+For a query atom a and a ground formula f touching it, the contribution is
+
+    c_f = w_f * ([f true with a = 1] - [f true with a = 0])
+
+with every other atom of f held fixed. When a is alone in its component (every query atom
+of the affordance MLN is), the contributions add up exactly to the log-odds of a:
+log P(a) / (1 - P(a)) = sum_f c_f. Otherwise the other atoms are held at the MAP state (or
+at their rounded marginals) and the decomposition is approximate (``exact`` is False).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from mlncla.errors import InferenceError
+from mlncla.grounding.network import GroundNetwork
+from mlncla.inference.result import InferenceResult
+from mlncla.syntax.printer import format_formula
+
+__all__ = ["Explanation", "ExplanationTerm", "explain"]
+
+
+@dataclass(frozen=True, slots=True)
+class ExplanationTerm:
+    formula: int  # index into the MLN's formulas
+    text: str  # the formula, '+' constants filled in
+    weight: float  # weight of this ground formula (formula weight x multiplicity)
+    contribution: float  # its pull on the log-odds: > 0 supports, < 0 opposes
+    hard: bool
+
+    @property
+    def supports(self) -> bool:
+        return self.contribution > 0
+
+
+@dataclass(frozen=True, slots=True)
+class Explanation:
+    atom: str
+    probability: float
+    log_odds: float
+    exact: bool
+    terms: tuple[ExplanationTerm, ...]
+
+    def format(self) -> str:
+        """A plain-text account, strongest pull first."""
+        kind = "=" if self.exact else "~"
+        lines = [
+            f"{self.atom}: P = {self.probability:.4f} "
+            f"(log-odds {self.log_odds:+.3f} {kind} sum of the terms below)"
+        ]
+        if not self.terms:
+            lines.append("  no ground formula touches it given the evidence")
+        width = max((len(t.text) for t in self.terms), default=0)
+        for t in self.terms:
+            pull = "hard" if t.hard else f"{t.contribution:+.3f}"
+            verdict = "supports" if t.supports else "opposes" if t.contribution < 0 else "neutral"
+            lines.append(f"  {pull:>8}  {t.text:<{width}}  {verdict}")
+        return "\n".join(lines)
+
+
+def explain(result: InferenceResult, atom: str) -> Explanation:
+    """Explain the probability of ``atom`` (one of ``result``'s query atoms).
+
+    Raises
+    ------
+    InferenceError
+        If ``atom`` is not one of the result's atoms.
+    """
+    names = result.names()
+    if atom not in names:
+        close = [n for n in names if n.split("(")[0] == atom.split("(")[0]][:3]
+        raise InferenceError(
+            f"'{atom}' is not a query atom of this result",
+            hint=f"e.g. {', '.join(close)}" if close else "check the query predicates",
+        )
+    position = names.index(atom)
+    atom_id = int(result.atoms[position])
+    network = result.network
+    components = result.components
+    variable = int(components.variable_of_atom[atom_id])
+    component = int(components.component_of_variable[variable])
+    alone = int(components.sizes[component]) == 1
+    # Other atoms are held at the MAP state if known, else at their rounded marginals.
+    held = np.array(network.evidence, dtype=np.int8)
+    unknown = held == -1
+    if result.state is not None:
+        held[result.atoms] = result.state
+    else:
+        held[result.atoms] = (result.probabilities >= 0.5).astype(np.int8)
+    held[unknown & (held == -1)] = 0
+    literal_factor = network.literal_factor()
+    factors = np.unique(literal_factor[network.literal_atom == atom_id])
+    weights = network.factor_weights(result.weights)
+    terms = []
+    for f in factors.tolist():
+        values = []
+        for a_value in (1, 0):
+            held[atom_id] = a_value
+            values.append(_factor_true(network, f, held))
+        formula_index = int(network.factor_formula[f])
+        hard = bool(network.mln.hard[formula_index])
+        contribution = 0.0 if hard else float(weights[f]) * (int(values[0]) - int(values[1]))
+        text = format_formula(network.mln.formulas[formula_index].formula)
+        multiplicity = network.factor_multiplicity[f]
+        if multiplicity != 1:
+            text += f"  (x{multiplicity:g})"
+        terms.append(ExplanationTerm(formula_index, text, float(weights[f]), contribution, hard))
+    terms.sort(key=lambda t: -abs(t.contribution))
+    p = float(result.probabilities[position])
+    with np.errstate(divide="ignore"):
+        log_odds = (
+            float(np.log(p) - np.log1p(-p)) if 0 < p < 1 else float(np.sign(p - 0.5) * np.inf)
+        )
+    return Explanation(atom, p, log_odds, alone and result.state is None, tuple(terms))
+
+
+def _factor_true(network: GroundNetwork, factor: int, values: NDArray[np.int8]) -> bool:
+    fcp, clp = network.factor_clause_ptr, network.clause_literal_ptr
+    atoms, positive = network.literal_atom, network.literal_positive
+    for c in range(fcp[factor], fcp[factor + 1]):
+        lits = slice(clp[c], clp[c + 1])
+        if not np.any((values[atoms[lits]] == 1) == positive[lits]):
+            return False
+    return True
