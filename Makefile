@@ -19,8 +19,8 @@ run: $(VENV)/.installed
 	$(BIN)/mlncla check $(DATA)/affordance.mln $(DATA)/train.db $(DATA)/test.db
 
 lint: $(VENV)/.installed
-	$(BIN)/ruff check src tests
-	$(BIN)/ruff format --check src tests
+	$(BIN)/ruff check src tests benchmarks
+	$(BIN)/ruff format --check src tests benchmarks
 
 typecheck: $(VENV)/.installed
 	$(BIN)/mypy

@@ -164,12 +164,16 @@ class MLN:
         )
 
     def with_weights(self, weights: ArrayLike) -> MLN:
-        """Same formulas with new weights (templates without ``+`` take their formula's)."""
+        """Same formulas with new weights (templates without ``+`` take their formula's).
+
+        Hard formulas carry no weight: their entries are set to 0.
+        """
         w = np.array(weights, dtype=np.float64).reshape(-1)
         if len(w) != len(self._formulas):
             raise ValueError(f"expected {len(self._formulas)} weights, got {len(w)}")
         if not np.all(np.isfinite(w[~self._hard])):
             raise ValueError("weights of soft formulas must be finite")
+        w[self._hard] = 0.0
         templates = list(self._templates)
         for i, f in enumerate(self._formulas):
             template = templates[f.template]

@@ -56,7 +56,7 @@ class PredicateDecl:
         return len(self.domains)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Signature:
     """Domains and predicates, each in declaration order. Immutable: ``with_*`` returns new.
 
@@ -80,6 +80,16 @@ class Signature:
             raise ValueError("duplicate domain names in a Signature")
         if len(self._predicate_map) != len(self.predicates):
             raise ValueError("duplicate predicate names in a Signature")
+
+    def __eq__(self, other: object) -> bool:
+        # Domain order carries no meaning (text lists declared domains first); predicate
+        # order does (it fixes the ground atom ids).
+        if not isinstance(other, Signature):
+            return NotImplemented
+        return self._domain_map == other._domain_map and self.predicates == other.predicates
+
+    def __hash__(self) -> int:
+        return hash((frozenset(self._domain_map.items()), self.predicates))
 
     # -- lookups -------------------------------------------------------------------------
     def has_domain(self, name: str) -> bool:

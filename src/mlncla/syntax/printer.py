@@ -42,7 +42,8 @@ __all__ = [
 ]
 
 _BARE_CONSTANT = re.compile(r"[A-Z_][A-Za-z0-9_]*|0|-?[1-9][0-9]*")  # "-0" reads as "0"
-_KEYWORDS = {"EXIST", "Exist", "exist", "FORALL", "Forall", "forall", "v"}
+_KEYWORDS = {"EXIST", "Exist", "exist", "FORALL", "Forall", "forall"}
+_VARIABLE = re.compile(r"[a-z][A-Za-z0-9_]*")
 
 # Binding strength of each connective; larger binds tighter.
 _IFF, _IMPLIES, _OR, _AND, _NOT = 1, 2, 3, 4, 5
@@ -50,6 +51,8 @@ _IFF, _IMPLIES, _OR, _AND, _NOT = 1, 2, 3, 4, 5
 
 def format_term(term: Term) -> str:
     if isinstance(term, Variable):
+        if not _VARIABLE.fullmatch(term.name) or term.name in _KEYWORDS or term.name == "v":
+            raise ValueError(f"{term.name!r} cannot be written as a variable in Alchemy syntax")
         return ("+" if term.plus else "") + term.name
     name = term.name
     if _BARE_CONSTANT.fullmatch(name) and name not in _KEYWORDS:
@@ -117,6 +120,8 @@ def _format(node: Formula, context: int, *, top: bool = False) -> str:
             return _wrap(text, context > _IFF)
         case Exists(names, body) | Forall(names, body):
             keyword = "EXIST" if isinstance(node, Exists) else "FORALL"
+            if not names:
+                raise ValueError(f"{keyword} without variables cannot be printed")
             text = f"{keyword} {','.join(names)} {_format(body, 0, top=True)}"
             return _wrap(text, not top)
     raise TypeError(f"not a formula: {node!r}")

@@ -1,0 +1,47 @@
+"""Shared helpers for the benchmark scripts: timing and the JSON report."""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import statistics
+import time
+from collections.abc import Callable
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+import mlncla
+
+RESULTS = Path(__file__).parent / "results"
+
+
+def timed(function: Callable[[], Any], *, repeat: int, warmup: int = 1) -> dict[str, float]:
+    """Median and minimum wall time (seconds) of ``repeat`` calls after ``warmup`` calls."""
+    for _ in range(warmup):
+        function()
+    times = []
+    for _ in range(repeat):
+        start = time.perf_counter()
+        function()
+        times.append(time.perf_counter() - start)
+    return {"median_s": statistics.median(times), "min_s": min(times), "repeat": repeat}
+
+
+def write_report(name: str, results: list[dict[str, Any]]) -> Path:
+    RESULTS.mkdir(exist_ok=True)
+    report = {
+        "benchmark": name,
+        "mlncla": mlncla.__version__,
+        "date": datetime.now(UTC).isoformat(timespec="seconds"),
+        "machine": {
+            "python": platform.python_version(),
+            "processor": platform.processor() or platform.machine(),
+            "cpus": os.cpu_count(),
+        },
+        "results": results,
+    }
+    path = RESULTS / f"{name}.json"
+    path.write_text(json.dumps(report, indent=2) + "\n")
+    return path
