@@ -13,7 +13,7 @@ __all__ = ["build_parser", "main"]
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from mlncla.cli import check, infer
+    from mlncla.cli import check, infer, learn
 
     parser = argparse.ArgumentParser(
         prog="mlncla",
@@ -23,6 +23,7 @@ def build_parser() -> argparse.ArgumentParser:
     commands = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     check.register(commands)
     infer.register(commands)
+    learn.register(commands)
     return parser
 
 

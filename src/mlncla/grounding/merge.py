@@ -32,6 +32,12 @@ def merge_single_clause_factors(
     table[row, column + 1] = codes
     table[:, 1:].sort(axis=1)
     table[:, 0] = factor_formula
+    # Cheap screen first: a row hash; if no two hashes collide, no two rows are equal.
+    multipliers = (np.arange(width + 1, dtype=np.uint64) * np.uint64(0x9E3779B97F4A7C15)) | 1
+    with np.errstate(over="ignore"):
+        hashes = np.sort((table.astype(np.uint64) * multipliers).sum(axis=1))
+    if np.all(hashes[1:] != hashes[:-1]):
+        return literals_per_clause, literal_atom, literal_positive, factor_formula, np.ones(n)
     _, first, counts = np.unique(table, axis=0, return_index=True, return_counts=True)
     if len(first) == n:
         return literals_per_clause, literal_atom, literal_positive, factor_formula, np.ones(n)

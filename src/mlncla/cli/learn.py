@@ -1,0 +1,88 @@
+"""``mlncla learn MODEL.mln -t TRAIN.db``: learn weights, write an Alchemy-readable .mln."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+from mlncla.cli.progress import progress_bar
+from mlncla.learning import OPTIMIZERS, learn_weights
+from mlncla.syntax import format_mln, load_database, load_mln
+
+__all__ = ["register"]
+
+
+def _predicates(text: str) -> list[str]:
+    return [name.strip() for name in text.split(",") if name.strip()]
+
+
+def register(commands: Any) -> None:
+    parser = commands.add_parser(
+        "learn",
+        help="learn formula weights from training databases",
+        description="Learn the weights of MODEL.mln from fully observed training databases: "
+        "discriminatively (conditional likelihood of the query predicates, exact on small "
+        "components) or generatively (weighted pseudo-likelihood). Writes the learned MLN, "
+        "one weighted formula per line with '+' templates expanded, which Alchemy reads.",
+    )
+    parser.add_argument("model", type=Path, metavar="MODEL.mln")
+    parser.add_argument(
+        "-t", "--train", type=Path, action="append", required=True, metavar="TRAIN.db"
+    )
+    parser.add_argument(
+        "--method", choices=("discriminative", "generative"), default="discriminative"
+    )
+    parser.add_argument("-q", "--query", type=_predicates, default=[], metavar="PRED[,PRED]")
+    parser.add_argument("--optimizer", choices=OPTIMIZERS.names(), default=None)
+    parser.add_argument(
+        "--prior-stdev",
+        type=float,
+        default=None,
+        help="Gaussian prior stdev (default 2 discriminative, 100 generative)",
+    )
+    parser.add_argument("--prior-mean", choices=("zero", "initial"), default="zero")
+    parser.add_argument("--max-iterations", type=int, default=1000)
+    parser.add_argument(
+        "--add-unit-clauses", action="store_true", help="add a unit clause per predicate"
+    )
+    parser.add_argument(
+        "--multiple-databases",
+        action="store_true",
+        help="each -t file is its own world (no shared constants)",
+    )
+    parser.add_argument("-o", "--output", type=Path, default=None, metavar="LEARNED.mln")
+    parser.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    mln = load_mln(args.model)
+    databases = [load_database(path) for path in args.train]
+    with progress_bar("learning") as bar:
+        result = learn_weights(
+            mln,
+            databases,
+            method=args.method,
+            query=args.query,
+            optimizer=args.optimizer,
+            prior_stdev=args.prior_stdev,
+            prior_mean=args.prior_mean,
+            max_iterations=args.max_iterations,
+            add_units=args.add_unit_clauses,
+            separate_databases=args.multiple_databases,
+            progress=lambda i, _value: bar(i, args.max_iterations),
+        )
+    text = format_mln(result.mln, expand=True)
+    if args.output is not None:
+        args.output.write_text(text)
+    else:
+        sys.stdout.write(text)
+    status = "converged" if result.converged else "NOT converged (raise --max-iterations)"
+    print(
+        f"{result.method} learning with {result.optimizer}: {len(result.mln):,} weights, "
+        f"{result.iterations} iterations, {status}, objective {result.trace[-1]:.6g}, "
+        f"max |gradient| {result.gradient_norm:.2g}, {result.wall_time:.3f} s",
+        file=sys.stderr,
+    )
+    return 0

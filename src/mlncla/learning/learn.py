@@ -1,0 +1,211 @@
+"""``learn_weights``: generative (pseudo-likelihood) and discriminative weight learning.
+
+The count structures are built once per call; the optimizer then only evaluates pure
+functions of the weights. The returned MLN has the learned weights; hard formulas stay
+hard, fixed formulas keep theirs.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from mlncla.errors import MlnclaError
+from mlncla.learning.cll import ConditionalLikelihood
+from mlncla.learning.data import training_worlds
+from mlncla.learning.objective import Objective, Penalized
+from mlncla.learning.optimizers import OPTIMIZERS, OptimizerOptions
+from mlncla.learning.pll import PseudoLikelihood
+from mlncla.logic.formula import Atom, Variable
+from mlncla.model.evidence import Database
+from mlncla.model.mln import MLN, FormulaTemplate
+from mlncla.model.typing import undeclared_predicate
+from mlncla.syntax.printer import format_formula
+
+__all__ = ["LearnedWeight", "LearningResult", "add_unit_clauses", "learn_weights"]
+
+METHODS = ("generative", "discriminative")
+DEFAULTS = {
+    "generative": {"optimizer": "lbfgs", "prior_stdev": 100.0},
+    "discriminative": {"optimizer": "pscg", "prior_stdev": 2.0},
+}
+
+
+@dataclass(frozen=True, slots=True)
+class LearnedWeight:
+    formula: str  # with the '+' constants filled in
+    template: int
+    binding: tuple[tuple[str, str], ...]
+    weight: float
+
+
+@dataclass(frozen=True, eq=False)
+class LearningResult:
+    mln: MLN
+    method: str
+    optimizer: str
+    trace: list[float] = field(default_factory=list)  # penalized objective per iteration
+    converged: bool = False
+    iterations: int = 0
+    gradient_norm: float = float("inf")
+    wall_time: float = 0.0
+
+    def weights_table(self) -> list[LearnedWeight]:
+        """Every formula with its learned weight and the '+' constants it was expanded with."""
+        return [
+            LearnedWeight(format_formula(f.formula), f.template, f.binding, float(w))
+            for f, w in zip(self.mln.formulas, self.mln.weights, strict=True)
+        ]
+
+
+def add_unit_clauses(mln: MLN, predicates: Iterable[str] | None = None) -> MLN:
+    """Add an unweighted unit clause ``P(x1, ..., xn)`` per predicate lacking one."""
+    wanted = (
+        list(predicates) if predicates is not None else [p.name for p in mln.signature.predicates]
+    )
+    existing = {
+        t.formula.predicate
+        for t in mln.templates
+        if isinstance(t.formula, Atom) and all(isinstance(a, Variable) for a in t.formula.args)
+    }
+    templates = list(mln.templates)
+    for name in wanted:
+        if name in existing:
+            continue
+        decl = mln.signature.predicate(name)
+        names = [f"a{i + 1}" for i in range(decl.arity)]
+        atom = Atom(name, tuple(Variable(n) for n in names))
+        templates.append(
+            FormulaTemplate(atom, None, False, tuple(zip(names, decl.domains, strict=True)))
+        )
+    learned = MLN(mln.signature, templates, mln.formulas, mln.weights, mln.hard)
+    return learned.with_signature(mln.signature)
+
+
+def learn_weights(
+    mln: MLN,
+    databases: Sequence[Database],
+    *,
+    method: str = "discriminative",
+    query: Iterable[str] = (),
+    optimizer: str | None = None,
+    prior_stdev: float | ArrayLike | None = None,
+    prior_mean: str | ArrayLike = "zero",
+    warm_start: bool = True,
+    max_iterations: int = 1000,
+    gradient_tolerance: float = 1e-6,
+    add_units: bool = False,
+    fixed: Iterable[int] = (),
+    separate_databases: bool = False,
+    pll_weighting: str = "predicate",
+    exact_max_atoms: int = 12,
+    progress: Callable[[int, float], None] | None = None,
+) -> LearningResult:
+    """Learn the weights of ``mln`` from fully observed training databases.
+
+    Parameters
+    ----------
+    method
+        ``"discriminative"`` (CLL of the ``query`` predicates given the rest; exact on
+        components of at most ``exact_max_atoms`` query atoms) or ``"generative"``
+        (weighted pseudo-log-likelihood of all predicates, or of ``query`` if given).
+    optimizer
+        ``pscg`` (discriminative default), ``lbfgs`` (generative default), ``newton``,
+        ``perceptron``.
+    prior_stdev, prior_mean
+        Gaussian prior N(mean, stdev^2) on every free weight; stdev defaults to 2
+        (discriminative) or 100 (generative), as in Alchemy. ``prior_mean`` is ``"zero"``,
+        ``"initial"`` (the MLN's current weights) or one value per formula.
+    warm_start
+        Start from the MLN's current weights (else from zero).
+    add_units
+        Add a unit clause per predicate first (Alchemy does by default).
+    fixed
+        Formula indices whose weights are not learned.
+    separate_databases
+        Treat each database as its own world (Alchemy's ``-multipleDatabases``).
+
+    Raises
+    ------
+    MlnclaError
+        Bad options, bad training data, or (discriminative) no query predicate.
+
+    Examples
+    --------
+    >>> from mlncla.syntax import parse_database, parse_mln
+    >>> mln = parse_mln("p = {A, B, C, D}\\nSmokes(p)\\n0 Smokes(x)")
+    >>> db = parse_database("Smokes(A)\\nSmokes(B)\\nSmokes(C)")
+    >>> result = learn_weights(mln, [db], method="generative")
+    >>> round(result.mln.weights[0], 4), result.converged
+    (1.0985, True)
+    """
+    started = time.perf_counter()
+    if method not in METHODS:
+        raise MlnclaError(f"unknown learning method {method!r} (valid: {', '.join(METHODS)})")
+    query = list(dict.fromkeys(query))
+    for name in query:
+        if not mln.signature.has_predicate(name):
+            raise undeclared_predicate(name, mln.signature, None)
+    if method == "discriminative" and not query:
+        raise MlnclaError(
+            "discriminative learning needs query predicates",
+            hint="pass query=['Pred', ...] (the predicates to predict), or use generative",
+        )
+    optimizer = optimizer or str(DEFAULTS[method]["optimizer"])
+    optimize = OPTIMIZERS.get(optimizer)
+    if add_units:
+        mln = add_unit_clauses(mln)
+    worlds = training_worlds(mln, databases, separate=separate_databases)
+    expanded = mln.with_signature(worlds[0].signature)
+    objective: Objective
+    if method == "discriminative":
+        objective = ConditionalLikelihood.from_worlds(
+            expanded, worlds, query, exact_max_atoms=exact_max_atoms
+        )
+    else:
+        objective = PseudoLikelihood.from_worlds(
+            expanded, worlds, predicates=query or None, weighting=pll_weighting
+        )
+    n = len(expanded)
+    initial = np.array(expanded.weights if warm_start else np.zeros(n), dtype=np.float64)
+    free_mask = ~expanded.hard.copy()
+    fixed_list = list(fixed)
+    if any(not 0 <= i < n for i in fixed_list):
+        raise MlnclaError(f"fixed formula indices must be in 0..{n - 1}")
+    free_mask[fixed_list] = False
+    free = np.flatnonzero(free_mask).astype(np.int64)
+    stdev = np.broadcast_to(
+        np.asarray(
+            DEFAULTS[method]["prior_stdev"] if prior_stdev is None else prior_stdev,
+            dtype=np.float64,
+        ),
+        (n,),
+    ).copy()
+    if np.any(stdev <= 0):
+        raise MlnclaError("prior_stdev must be positive")
+    if isinstance(prior_mean, str):
+        if prior_mean not in ("zero", "initial"):
+            raise MlnclaError(
+                f"prior_mean must be 'zero', 'initial' or an array, not {prior_mean!r}"
+            )
+        mean = np.zeros(n) if prior_mean == "zero" else np.array(expanded.weights, dtype=np.float64)
+    else:
+        mean = np.broadcast_to(np.asarray(prior_mean, dtype=np.float64), (n,)).copy()
+    problem = Penalized(objective, initial, free, mean, stdev)
+    options = OptimizerOptions(max_iterations=max_iterations, gradient_tolerance=gradient_tolerance)
+    found = optimize(problem, initial[free], options, progress)
+    weights = problem.expand(found.x)
+    return LearningResult(
+        mln=expanded.with_weights(weights),
+        method=method,
+        optimizer=optimizer,
+        trace=found.trace,
+        converged=found.converged,
+        iterations=found.iterations,
+        gradient_norm=found.gradient_norm,
+        wall_time=time.perf_counter() - started,
+    )

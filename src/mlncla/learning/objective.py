@@ -1,0 +1,63 @@
+"""Objectives as pure functions of the weights, a Gaussian prior, and fixed weights.
+
+An objective is maximised. It provides ``value_and_gradient(w)``, ``hessian_vector(w, v)``
+and ``hessian_diagonal(w)``; :class:`Penalized` adds the log-density of a Gaussian prior
+N(mean, stdev^2) and restricts the problem to the free weights (neither hard nor fixed).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["Objective", "Penalized"]
+
+
+class Objective(Protocol):
+    def value_and_gradient(self, w: NDArray[np.float64]) -> tuple[float, NDArray[np.float64]]: ...
+
+    def hessian_vector(
+        self, w: NDArray[np.float64], v: NDArray[np.float64]
+    ) -> NDArray[np.float64]: ...
+
+    def hessian_diagonal(self, w: NDArray[np.float64]) -> NDArray[np.float64]: ...
+
+
+@dataclass(frozen=True, eq=False)
+class Penalized:
+    """``objective(w) - sum_i (w_i - mean_i)^2 / (2 stdev_i^2)`` over the free weights.
+
+    ``stdev`` may be a scalar or one value per formula (the ``bayes`` strategy of the
+    cumulative learner tightens the prior of well-supported formulas).
+    """
+
+    objective: Objective
+    full: NDArray[np.float64]  # all weights; the free ones are overwritten
+    free: NDArray[np.int64]
+    mean: NDArray[np.float64]  # per formula
+    stdev: NDArray[np.float64]  # per formula
+
+    def expand(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
+        w = self.full.copy()
+        w[self.free] = x
+        return w
+
+    def value_and_gradient(self, x: NDArray[np.float64]) -> tuple[float, NDArray[np.float64]]:
+        w = self.expand(x)
+        value, gradient = self.objective.value_and_gradient(w)
+        d = (x - self.mean[self.free]) / self.stdev[self.free] ** 2
+        prior = 0.5 * float(np.dot(x - self.mean[self.free], d))
+        return value - prior, gradient[self.free] - d
+
+    def hessian_vector(self, x: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]:
+        full_v = np.zeros_like(self.full)
+        full_v[self.free] = v
+        hv = self.objective.hessian_vector(self.expand(x), full_v)[self.free]
+        return hv - v / self.stdev[self.free] ** 2
+
+    def hessian_diagonal(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
+        diagonal = self.objective.hessian_diagonal(self.expand(x))[self.free]
+        return diagonal - 1.0 / self.stdev[self.free] ** 2

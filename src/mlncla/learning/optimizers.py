@@ -1,0 +1,204 @@
+"""Maximisers for the learning objectives, registered by name.
+
+* ``lbfgs`` -- scipy's L-BFGS-B (generative learning's default);
+* ``pscg`` -- preconditioned scaled conjugate gradient (Lowd & Domingos 2007, Alchemy's
+  discriminative default): conjugate directions preconditioned by the inverse diagonal
+  Hessian; the step along d is (g.d) / (-d.H.d + lambda d.d), with a Levenberg-Marquardt
+  lambda adapted to how well the quadratic model predicted the actual gain;
+* ``newton`` -- diagonal Newton (the same step rule along the preconditioned gradient);
+* ``perceptron`` -- voted perceptron (Singla & Domingos 2005): gradient steps of a fixed
+  rate, the average of all iterates returned. It does not converge to the optimum; it is
+  there for comparison with Alchemy.
+
+Each returns an :class:`OptimizerResult` with the objective after every iteration.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.optimize import minimize
+
+from mlncla.learning.objective import Penalized
+from mlncla.registry import Registry
+
+__all__ = ["OPTIMIZERS", "OptimizerOptions", "OptimizerResult"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class OptimizerOptions:
+    max_iterations: int = 1000
+    gradient_tolerance: float = 1e-6  # stop when max |gradient| is below this
+    learning_rate: float = 0.01  # perceptron only
+
+
+@dataclass(frozen=True, eq=False)
+class OptimizerResult:
+    x: NDArray[np.float64]
+    trace: list[float] = field(default_factory=list)
+    converged: bool = False
+    iterations: int = 0
+    gradient_norm: float = float("inf")
+
+
+Progress = Callable[[int, float], None] | None
+Optimizer = Callable[[Penalized, NDArray[np.float64], OptimizerOptions, Progress], OptimizerResult]
+
+
+def lbfgs(
+    problem: Penalized,
+    x0: NDArray[np.float64],
+    options: OptimizerOptions,
+    progress: Progress = None,
+) -> OptimizerResult:
+    trace: list[float] = []
+
+    def negative(x: NDArray[np.float64]) -> tuple[float, NDArray[np.float64]]:
+        value, gradient = problem.value_and_gradient(x)
+        return -value, -gradient
+
+    def callback(intermediate_result: Any) -> None:
+        trace.append(-float(intermediate_result.fun))
+        if progress is not None:
+            progress(len(trace), trace[-1])
+
+    if len(x0) == 0:
+        return OptimizerResult(x0, [problem.value_and_gradient(x0)[0]], True, 0, 0.0)
+    result = minimize(
+        negative,
+        x0,
+        jac=True,
+        method="L-BFGS-B",
+        callback=callback,
+        options={
+            "maxiter": options.max_iterations,
+            "gtol": options.gradient_tolerance,
+            "ftol": 1e-15,
+            "maxcor": 20,
+        },
+    )
+    g = problem.value_and_gradient(result.x)[1]
+    norm = float(np.max(np.abs(g))) if len(g) else 0.0
+    return OptimizerResult(
+        result.x, trace, norm <= options.gradient_tolerance, int(result.nit), norm
+    )
+
+
+def _scaled_steps(
+    problem: Penalized,
+    x0: NDArray[np.float64],
+    options: OptimizerOptions,
+    progress: Progress,
+    conjugate: bool,
+) -> OptimizerResult:
+    x = np.array(x0, dtype=np.float64)
+    value, g = problem.value_and_gradient(x)
+    trace = [value]
+    lam = 1.0
+    direction: NDArray[np.float64] | None = None
+    previous_g: NDArray[np.float64] | None = None
+    previous_pg: NDArray[np.float64] | None = None
+    norm = float(np.max(np.abs(g))) if len(g) else 0.0
+    iterations = 0
+    for iterations in range(1, options.max_iterations + 1):
+        if norm <= options.gradient_tolerance:
+            iterations -= 1
+            break
+        curvature = -problem.hessian_diagonal(x)
+        precond = 1.0 / np.maximum(curvature, 1e-12)
+        pg = precond * g
+        if (
+            conjugate
+            and direction is not None
+            and previous_g is not None
+            and previous_pg is not None
+        ):
+            beta = max(
+                0.0,
+                float(np.dot(g - previous_g, pg))
+                / max(float(np.dot(previous_g, previous_pg)), 1e-300),
+            )
+            direction = pg + beta * direction
+            if np.dot(direction, g) <= 0:  # not an ascent direction: restart
+                direction = pg
+        else:
+            direction = pg
+        d_h_d = -float(np.dot(direction, problem.hessian_vector(x, direction)))
+        d_g = float(np.dot(direction, g))
+        accepted = False
+        for _ in range(60):
+            step = d_g / (d_h_d + lam * float(np.dot(direction, direction)))
+            candidate = x + step * direction
+            new_value, new_g = problem.value_and_gradient(candidate)
+            predicted = step * d_g - 0.5 * step * step * d_h_d
+            actual = new_value - value
+            if actual >= 0:
+                accepted = True
+                break
+            lam *= 4.0
+        if not accepted:  # no step along d improves: we are at the optimum up to rounding
+            iterations -= 1
+            break
+        ratio = actual / predicted if predicted > 0 else 1.0
+        if ratio > 0.75:
+            lam = max(lam / 2.0, 1e-12)
+        elif ratio < 0.25:
+            lam *= 4.0
+        previous_g, previous_pg = g, pg
+        x, value, g = candidate, new_value, new_g
+        trace.append(value)
+        norm = float(np.max(np.abs(g))) if len(g) else 0.0
+        if progress is not None:
+            progress(iterations, value)
+    return OptimizerResult(x, trace, norm <= options.gradient_tolerance, iterations, norm)
+
+
+def pscg(
+    problem: Penalized,
+    x0: NDArray[np.float64],
+    options: OptimizerOptions,
+    progress: Progress = None,
+) -> OptimizerResult:
+    return _scaled_steps(problem, x0, options, progress, conjugate=True)
+
+
+def newton(
+    problem: Penalized,
+    x0: NDArray[np.float64],
+    options: OptimizerOptions,
+    progress: Progress = None,
+) -> OptimizerResult:
+    return _scaled_steps(problem, x0, options, progress, conjugate=False)
+
+
+def perceptron(
+    problem: Penalized,
+    x0: NDArray[np.float64],
+    options: OptimizerOptions,
+    progress: Progress = None,
+) -> OptimizerResult:
+    x = np.array(x0, dtype=np.float64)
+    total = np.zeros_like(x)
+    trace = []
+    norm = float("inf")
+    for iteration in range(1, options.max_iterations + 1):
+        value, g = problem.value_and_gradient(x)
+        trace.append(value)
+        norm = float(np.max(np.abs(g))) if len(g) else 0.0
+        x = x + options.learning_rate * g
+        total += x
+        if progress is not None:
+            progress(iteration, value)
+    average = total / max(options.max_iterations, 1)
+    return OptimizerResult(average, trace, False, options.max_iterations, norm)
+
+
+OPTIMIZERS: Registry[Optimizer] = Registry("optimizer")
+OPTIMIZERS.register("lbfgs", lbfgs)
+OPTIMIZERS.register("pscg", pscg)
+OPTIMIZERS.register("newton", newton)
+OPTIMIZERS.register("perceptron", perceptron)
