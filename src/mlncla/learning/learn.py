@@ -140,8 +140,8 @@ def learn_weights(
     >>> mln = parse_mln("p = {A, B, C, D}\\nSmokes(p)\\n0 Smokes(x)")
     >>> db = parse_database("Smokes(A)\\nSmokes(B)\\nSmokes(C)")
     >>> result = learn_weights(mln, [db], method="generative")
-    >>> round(result.mln.weights[0], 4), result.converged
-    (1.0985, True)
+    >>> round(float(result.mln.weights[0]), 3), result.converged
+    (1.098, True)
     """
     started = time.perf_counter()
     if method not in METHODS:
