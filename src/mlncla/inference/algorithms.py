@@ -56,6 +56,7 @@ class LocalSolution:
     state: NDArray[np.int8]
     effective_samples: NDArray[np.float64]
     unsatisfied_hard: int
+    chain: NDArray[np.int8] | None = None  # (samples x variables), from the samplers
 
 
 def effective_sample_size(chain: NDArray[np.int8]) -> NDArray[np.float64]:
@@ -124,6 +125,7 @@ def _run_chain(local, options, progress, step):  # type: ignore[no-untyped-def]
         state=D[X].copy(),
         effective_samples=effective_sample_size(chain),
         unsatisfied_hard=int(D[CNT][1]),
+        chain=chain,
     )
 
 

@@ -20,14 +20,41 @@ from numpy.typing import NDArray
 from scipy.sparse import csr_matrix, vstack
 
 from mlncla.errors import HardConstraintError, InferenceError
-from mlncla.grounding import find_components, ground
+from mlncla.grounding import Components, GroundNetwork, find_components, ground
 from mlncla.inference.subnetwork import select_components
 from mlncla.learning.data import hide
+from mlncla.learning.objective import Objective
+from mlncla.learning.sampled import SampledConditionalLikelihood
 from mlncla.learning.world_counts import world_counts
 from mlncla.model.evidence import Evidence
 from mlncla.model.mln import MLN
 
-__all__ = ["ConditionalLikelihood"]
+__all__ = ["ConditionalLikelihood", "SumObjective", "conditional_likelihood"]
+
+
+@dataclass(frozen=True, eq=False)
+class _Part:
+    """Some components of one training world, grounded with the query atoms hidden."""
+
+    world: Evidence
+    network: GroundNetwork
+    components: Components
+    chosen: NDArray[np.int64]
+
+
+def _split(
+    mln: MLN, worlds: Sequence[Evidence], query: Sequence[str], exact_max_atoms: int
+) -> tuple[list[_Part], list[_Part]]:
+    """Ground each world with the query hidden; its components, small and large."""
+    small: list[_Part] = []
+    large: list[_Part] = []
+    for world in worlds:
+        network = ground(mln, hide(world, query))
+        components = find_components(network)
+        is_small = components.sizes <= exact_max_atoms
+        small.append(_Part(world, network, components, np.flatnonzero(is_small)))
+        large.append(_Part(world, network, components, np.flatnonzero(~is_small)))
+    return small, large
 
 
 @dataclass(frozen=True, eq=False)
@@ -50,34 +77,40 @@ class ConditionalLikelihood:
         worlds: Sequence[Evidence],
         query: Sequence[str],
         *,
-        exact_max_atoms: int = 20,
+        exact_max_atoms: int = 12,
     ) -> ConditionalLikelihood:
         """Enumerate the query worlds of every training world once.
 
         Raises
         ------
         InferenceError
-            A component is too large to enumerate (use MC-SAT-based learning).
+            A component is larger than ``exact_max_atoms`` (:func:`conditional_likelihood`
+            samples those instead).
         HardConstraintError
             A training world violates a hard formula.
         """
+        small, large = _split(mln, worlds, query, exact_max_atoms)
+        if any(len(part.chosen) for part in large):
+            raise InferenceError(
+                f"a component of the training data has more than {exact_max_atoms} unknown "
+                "query atoms",
+                hint="learn_weights samples large components; or raise exact_max_atoms",
+            )
+        return cls.from_parts(small)
+
+    @classmethod
+    def from_parts(cls, parts: Sequence[_Part]) -> ConditionalLikelihood:
+        """The exact CLL of the chosen components of each grounded training world."""
         matrices, comp_rows, offsets, impossible, observed = [], [], [], [], []
         base_row = 0
         base_comp = 0
-        for world in worlds:
-            network = ground(mln, hide(world, query))
-            components = find_components(network)
-            if components.count and int(components.sizes.max()) > exact_max_atoms:
-                raise InferenceError(
-                    f"a component of the training data has {int(components.sizes.max())} "
-                    f"unknown query atoms, more than exact_max_atoms={exact_max_atoms}",
-                    hint="raise exact_max_atoms (at most 20 for learning), or use fewer "
-                    "links between query atoms",
-                )
-            n = len(network.mln)
-            local = select_components(network, components, np.arange(components.count), np.ones(n))
+        n_formulas = 0
+        for part in parts:
+            network, components = part.network, part.components
+            n_formulas = n = len(network.mln)
+            local = select_components(network, components, part.chosen, np.ones(n))
             counts = world_counts(local, network.factor_formula[local.factors], n)
-            truth = world.values[components.variables[local.variables]]
+            truth = part.world.values[components.variables[local.variables]]
             rows = counts.rows_of(local.component, truth)
             if np.any(~counts.possible[rows]):
                 raise HardConstraintError(
@@ -91,7 +124,7 @@ class ConditionalLikelihood:
             observed.append(rows + base_row)
             base_row += counts.counts.shape[0]
             base_comp += counts.n_components
-        counts_all = vstack(matrices).tocsr() if matrices else csr_matrix((0, len(mln)))
+        counts_all = vstack(matrices).tocsr() if matrices else csr_matrix((0, n_formulas))
         component_of_row = np.concatenate(comp_rows).astype(np.int64)
         observed_rows = np.concatenate(observed).astype(np.int64)
         n_rows = counts_all.shape[0]
@@ -143,3 +176,61 @@ class ConditionalLikelihood:
         per_component = self.aggregate @ weighted
         first = np.asarray(per_component.multiply(per_component).sum(axis=0)).ravel()
         return np.asarray(first - second, dtype=np.float64)
+
+
+@dataclass(frozen=True, eq=False)
+class SumObjective:
+    """The sum of several objectives (NaN value if any part has none)."""
+
+    parts: tuple[Objective, ...]
+
+    def value_and_gradient(self, w: NDArray[np.float64]) -> tuple[float, NDArray[np.float64]]:
+        results = [part.value_and_gradient(w) for part in self.parts]
+        return sum(r[0] for r in results), sum(r[1] for r in results)  # type: ignore[return-value]
+
+    def hessian_vector(self, w: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]:
+        return sum(part.hessian_vector(w, v) for part in self.parts)  # type: ignore[return-value]
+
+    def hessian_diagonal(self, w: NDArray[np.float64]) -> NDArray[np.float64]:
+        return sum(part.hessian_diagonal(w) for part in self.parts)  # type: ignore[return-value]
+
+    def gradient_error(self, w: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Monte Carlo standard error of the gradient (0 for exact parts)."""
+        squares = [
+            part.gradient_error(w) ** 2
+            for part in self.parts
+            if hasattr(part, "gradient_error")
+        ]
+        return np.sqrt(sum(squares)) if squares else np.zeros_like(w)
+
+
+def conditional_likelihood(
+    mln: MLN,
+    worlds: Sequence[Evidence],
+    query: Sequence[str],
+    *,
+    exact_max_atoms: int = 12,
+    samples: int = 200,
+    seed: int = 0,
+) -> Objective:
+    """The CLL objective: exact on components of at most ``exact_max_atoms`` query atoms,
+    MC-SAT estimates (gradient and Hessian only) on the larger ones."""
+    small, large = _split(mln, worlds, query, exact_max_atoms)
+    parts: list[Objective] = [ConditionalLikelihood.from_parts(small)]
+    for k, part in enumerate(large):
+        if not len(part.chosen):
+            continue
+        n = len(part.network.mln)
+        local = select_components(part.network, part.components, part.chosen, np.ones(n))
+        truth = part.world.values[part.components.variables[local.variables]].astype(np.int8)
+        parts.append(
+            SampledConditionalLikelihood.for_training(
+                local,
+                part.network.factor_formula[local.factors],
+                truth,
+                n,
+                samples=samples,
+                seed=seed + 1000 * k,
+            )
+        )
+    return parts[0] if len(parts) == 1 else SumObjective(tuple(parts))

@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from mlncla.errors import MlnclaError
-from mlncla.learning.cll import ConditionalLikelihood
+from mlncla.learning.cll import conditional_likelihood
 from mlncla.learning.data import training_worlds
 from mlncla.learning.objective import Objective, Penalized
 from mlncla.learning.optimizers import OPTIMIZERS, OptimizerOptions
@@ -103,6 +103,8 @@ def learn_weights(
     separate_databases: bool = False,
     pll_weighting: str = "predicate",
     exact_max_atoms: int = 12,
+    samples: int = 200,
+    seed: int = 0,
     progress: Callable[[int, float], None] | None = None,
 ) -> LearningResult:
     """Learn the weights of ``mln`` from fully observed training databases.
@@ -128,6 +130,9 @@ def learn_weights(
         Formula indices whose weights are not learned.
     separate_databases
         Treat each database as its own world (Alchemy's ``-multipleDatabases``).
+    exact_max_atoms, samples, seed
+        Discriminative: components with more query atoms than this are not enumerated;
+        their expected counts come from ``samples`` MC-SAT samples per iteration.
 
     Raises
     ------
@@ -163,12 +168,17 @@ def learn_weights(
     expanded = mln.with_signature(worlds[0].signature)
     objective: Objective
     if method == "discriminative":
-        objective = ConditionalLikelihood.from_worlds(
-            expanded, worlds, query, exact_max_atoms=exact_max_atoms
+        objective = conditional_likelihood(
+            expanded, worlds, query, exact_max_atoms=exact_max_atoms, samples=samples, seed=seed
         )
     else:
         objective = PseudoLikelihood.from_worlds(
             expanded, worlds, predicates=query or None, weighting=pll_weighting
+        )
+    if optimizer == "lbfgs" and np.isnan(objective.value_and_gradient(expanded.weights)[0]):
+        raise MlnclaError(
+            "lbfgs needs objective values, which sampled (MC-SAT) components do not give",
+            hint="use optimizer='pscg', 'newton' or 'perceptron', or raise exact_max_atoms",
         )
     n = len(expanded)
     initial = np.array(expanded.weights if warm_start else np.zeros(n), dtype=np.float64)

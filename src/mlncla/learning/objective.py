@@ -61,3 +61,10 @@ class Penalized:
     def hessian_diagonal(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
         diagonal = self.objective.hessian_diagonal(self.expand(x))[self.free]
         return diagonal - 1.0 / self.stdev[self.free] ** 2
+
+    def gradient_error(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Standard error of the gradient: 0 when it is exact, >0 when it is sampled."""
+        estimate = getattr(self.objective, "gradient_error", None)
+        if estimate is None:
+            return np.zeros_like(x)
+        return np.asarray(estimate(self.expand(x))[self.free], dtype=np.float64)

@@ -6,6 +6,9 @@
   Hessian; the step along d is (g.d) / (-d.H.d + lambda d.d), with a Levenberg-Marquardt
   lambda adapted to how well the quadratic model predicted the actual gain;
 * ``newton`` -- diagonal Newton (the same step rule along the preconditioned gradient);
+With a sampled objective (no value, as for components too large to enumerate) the gain of
+a step is estimated from the gradients at both ends.
+
 * ``perceptron`` -- voted perceptron (Singla & Domingos 2005): gradient steps of a fixed
   rate, the average of all iterates returned. It does not converge to the optimum; it is
   there for comparison with Alchemy.
@@ -104,8 +107,13 @@ def _scaled_steps(
     previous_pg: NDArray[np.float64] | None = None
     norm = float(np.max(np.abs(g))) if len(g) else 0.0
     iterations = 0
+    converged = False
     for iterations in range(1, options.max_iterations + 1):
-        if norm <= options.gradient_tolerance:
+        # A sampled gradient is only known up to its Monte Carlo error: converged when
+        # every entry is within three standard errors of zero.
+        tolerance = np.maximum(options.gradient_tolerance, 3.0 * problem.gradient_error(x))
+        if np.all(np.abs(g) <= tolerance):
+            converged = True
             iterations -= 1
             break
         curvature = -problem.hessian_diagonal(x)
@@ -135,12 +143,18 @@ def _scaled_steps(
             candidate = x + step * direction
             new_value, new_g = problem.value_and_gradient(candidate)
             predicted = step * d_g - 0.5 * step * step * d_h_d
-            actual = new_value - value
+            if np.isnan(new_value) or np.isnan(value):
+                # Sampled objectives have no value: estimate the gain from the gradients
+                # at both ends of the step (trapezoid rule along the segment).
+                actual = 0.5 * step * float(np.dot(direction, g + new_g))
+            else:
+                actual = new_value - value
             if actual >= 0:
                 accepted = True
                 break
             lam *= 4.0
         if not accepted:  # no step along d improves: we are at the optimum up to rounding
+            converged = bool(np.all(np.abs(g) <= np.maximum(options.gradient_tolerance, 1e-9)))
             iterations -= 1
             break
         ratio = actual / predicted if predicted > 0 else 1.0
@@ -154,7 +168,10 @@ def _scaled_steps(
         norm = float(np.max(np.abs(g))) if len(g) else 0.0
         if progress is not None:
             progress(iterations, value)
-    return OptimizerResult(x, trace, norm <= options.gradient_tolerance, iterations, norm)
+    if not converged:
+        tolerance = np.maximum(options.gradient_tolerance, 3.0 * problem.gradient_error(x))
+        converged = bool(np.all(np.abs(g) <= tolerance))
+    return OptimizerResult(x, trace, converged, iterations, norm)
 
 
 def pscg(
