@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Sequence
 
@@ -13,7 +14,7 @@ __all__ = ["build_parser", "main"]
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from mlncla.cli import check, infer, learn
+    from mlncla.cli import check, infer, kb, learn
 
     parser = argparse.ArgumentParser(
         prog="mlncla",
@@ -24,6 +25,7 @@ def build_parser() -> argparse.ArgumentParser:
     check.register(commands)
     infer.register(commands)
     learn.register(commands)
+    kb.register(commands)
     return parser
 
 
@@ -39,6 +41,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        # The reader went away (e.g. '| head'): stop quietly.
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 0
     return status
 
 

@@ -169,13 +169,33 @@ class ConditionalLikelihood:
         )
 
     def hessian_diagonal(self, w: NDArray[np.float64]) -> NDArray[np.float64]:
+        # Var(n_i) = sum_rows p n_i^2 - sum_components (sum_{rows of c} p n_i)^2, computed
+        # on the nonzeros of the count matrix grouped by (component, formula).
         scores, log_z = self._probabilities(w)
         p = np.exp(scores - log_z[self.component_of_row])
-        weighted = self.counts.multiply(p[:, None]).tocsr()
-        second = np.asarray(self.counts.multiply(self.counts).T @ p).ravel()
-        per_component = self.aggregate @ weighted
-        first = np.asarray(per_component.multiply(per_component).sum(axis=0)).ravel()
+        rows, columns, values, groups, group_column = self._layout
+        weighted = p[rows] * values
+        second = np.bincount(columns, weighted * values, minlength=self.n_formulas)
+        per_group = np.bincount(groups, weighted, minlength=len(group_column))
+        first = np.bincount(group_column, per_group * per_group, minlength=self.n_formulas)
         return np.asarray(first - second, dtype=np.float64)
+
+    @property
+    def _layout(
+        self,
+    ) -> tuple[
+        NDArray[np.int64], NDArray[np.int64], NDArray[np.float64], NDArray[np.int64], NDArray[np.int64]
+    ]:
+        cached = self.__dict__.get("_layout_cache")
+        if cached is None:
+            coo = self.counts.tocoo()
+            rows = coo.row.astype(np.int64)
+            columns = coo.col.astype(np.int64)
+            keys = self.component_of_row[rows] * self.n_formulas + columns
+            unique, groups = np.unique(keys, return_inverse=True)
+            cached = (rows, columns, coo.data.astype(np.float64), groups, unique % self.n_formulas)
+            self.__dict__["_layout_cache"] = cached
+        return cached
 
 
 @dataclass(frozen=True, eq=False)

@@ -30,7 +30,7 @@ from mlncla.grounding import ground
 from mlncla.model.evidence import Evidence
 from mlncla.model.mln import MLN
 
-__all__ = ["PseudoLikelihood"]
+__all__ = ["PseudoLikelihood", "flip_deltas"]
 
 WEIGHTINGS = ("predicate", "none")
 
@@ -98,6 +98,23 @@ def _flip_deltas(
         change[soft] * net.factor_multiplicity[pair_factor[soft]],
         pinned,
     )
+
+
+def flip_deltas(
+    mln: MLN, world: Evidence
+) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64], NDArray[np.bool_]]:
+    """The sparse Delta of one fully observed world, as :class:`PseudoLikelihood` builds it.
+
+    Returns ``(atom, formula, delta)`` triples (one per atom and formula whose flip changes
+    the formula's count) and a mask of the atoms pinned by hard formulas. Structure search
+    uses it to ground *only* a candidate clause and append its column to an existing Delta.
+
+    Raises
+    ------
+    HardConstraintError
+        If the world violates a hard formula.
+    """
+    return _flip_deltas(mln, world)
 
 
 def _softplus(z: NDArray[np.float64]) -> NDArray[np.float64]:

@@ -237,7 +237,13 @@ def _token_span(statement: TypeStatement, token: Token) -> SourceSpan:
     )
 
 
-def parse_mln(text: str, *, path: str = "<string>", directory: str | Path | None = None) -> MLN:
+def parse_mln(
+    text: str,
+    *,
+    path: str = "<string>",
+    directory: str | Path | None = None,
+    signature: Signature | None = None,
+) -> MLN:
     """Parse Alchemy ``.mln`` text.
 
     Parameters
@@ -248,6 +254,9 @@ def parse_mln(text: str, *, path: str = "<string>", directory: str | Path | None
         Name shown in error messages.
     directory
         Where relative ``#include`` paths start (default: the current directory).
+    signature
+        Declarations already in force (e.g. a knowledge base's), so the text may use
+        their predicates and domains without declaring them again.
 
     Raises
     ------
@@ -260,13 +269,14 @@ def parse_mln(text: str, *, path: str = "<string>", directory: str | Path | None
     >>> len(mln), mln.weights.tolist()
     (1, [1.5])
     """
-    builder = _Builder()
+    builder = _Builder(signature=signature or Signature())
     builder.run(SourceText(text, path), Path(directory) if directory is not None else None)
     return MLN.from_templates(builder.signature, builder.templates)
 
 
-def load_mln(path: str | Path) -> MLN:
-    """Read and parse a ``.mln`` file (``#include`` paths are relative to it).
+def load_mln(path: str | Path, *, signature: Signature | None = None) -> MLN:
+    """Read and parse a ``.mln`` file (``#include`` paths are relative to it); see
+    :func:`parse_mln` for ``signature``.
 
     Raises
     ------
@@ -277,6 +287,6 @@ def load_mln(path: str | Path) -> MLN:
     """
     source = read_source(path)
     resolved = Path(path).resolve()
-    builder = _Builder(including=[resolved])
+    builder = _Builder(signature=signature or Signature(), including=[resolved])
     builder.run(source, resolved.parent)
     return MLN.from_templates(builder.signature, builder.templates)

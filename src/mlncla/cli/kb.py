@@ -1,0 +1,222 @@
+"""``mlncla kb ...``: a persistent MLN-CLA knowledge base on disk."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+from mlncla.inference import explain
+from mlncla.knowledge import COUNT_MODES, STRATEGIES, LearnerConfig
+from mlncla.store import KnowledgeBase, knowledge_to_json
+from mlncla.syntax import format_mln, load_database, load_mln
+from mlncla.syntax.printer import format_formula
+
+__all__ = ["register"]
+
+
+def _predicates(text: str) -> list[str]:
+    return [name.strip() for name in text.split(",") if name.strip()]
+
+
+def _threshold(text: str) -> float | None:
+    return None if text.lower() in ("none", "off") else float(text)
+
+
+def register(commands: Any) -> None:
+    kb = commands.add_parser(
+        "kb",
+        help="a persistent cumulative-learning knowledge base (MLN-CLA)",
+        description="Create a knowledge base from an MLN, feed it new formulas and evidence "
+        "step by step (each step is one transaction), query it, inspect and undo steps.",
+    )
+    sub = kb.add_subparsers(dest="kb_command", metavar="ACTION", required=True)
+
+    init = sub.add_parser("init", help="create a knowledge base from an MLN")
+    init.add_argument("kb", type=Path, metavar="KB")
+    init.add_argument("--mln", type=Path, required=True, metavar="MODEL.mln")
+    init.add_argument("--strategy", default="balanced", choices=STRATEGIES.names())
+    init.add_argument("--query", type=_predicates, default=[], metavar="PRED[,PRED]")
+    init.add_argument("--count-mode", default="predicate", choices=COUNT_MODES)
+    init.add_argument(
+        "--structure-threshold",
+        type=_threshold,
+        default=1.0,
+        metavar="F|none",
+        help="structure-learn when this fraction of a step's elements is known (default 1.0)",
+    )
+    init.set_defaults(run=_init)
+
+    learn = sub.add_parser("learn", help="one learning step: new formulas, evidence or both")
+    learn.add_argument("kb", type=Path, metavar="KB")
+    learn.add_argument("--mln", type=Path, default=None, metavar="NEW.mln")
+    learn.add_argument("--db", type=Path, action="append", default=[], metavar="STEP.db")
+    learn.add_argument("--format", choices=("text", "json"), default="text")
+    learn.set_defaults(run=_learn)
+
+    query = sub.add_parser("query", help="marginals of query predicates given evidence")
+    query.add_argument("kb", type=Path, metavar="KB")
+    query.add_argument("-e", "--evidence", type=Path, action="append", required=True)
+    query.add_argument("-q", "--query", type=_predicates, default=None, metavar="PRED[,PRED]")
+    query.add_argument("--explain", action="append", default=[], metavar="ATOM")
+    query.add_argument("-o", "--output", type=Path, default=None)
+    query.set_defaults(run=_query)
+
+    show = sub.add_parser("show", help="categories, domain sets and triplets (w, z)")
+    show.add_argument("kb", type=Path, metavar="KB")
+    show.add_argument("--format", choices=("text", "json"), default="text")
+    show.set_defaults(run=_show)
+
+    history = sub.add_parser("history", help="the steps so far")
+    history.add_argument("kb", type=Path, metavar="KB")
+    history.set_defaults(run=_history)
+
+    undo = sub.add_parser("undo", help="go back to the state after step N")
+    undo.add_argument("kb", type=Path, metavar="KB")
+    undo.add_argument("--to", type=int, required=True, metavar="N")
+    undo.set_defaults(run=_undo)
+
+    export = sub.add_parser("export", help="write the knowledge as an .mln (or JSON)")
+    export.add_argument("kb", type=Path, metavar="KB")
+    export.add_argument("-o", "--output", type=Path, required=True)
+    export.add_argument("--format", choices=("mln", "json"), default="mln")
+    export.set_defaults(run=_export)
+
+
+def _init(args: argparse.Namespace) -> int:
+    mln = load_mln(args.mln)
+    config = LearnerConfig(
+        strategy=args.strategy,
+        query=tuple(args.query),
+        count_mode=args.count_mode,
+        structure_threshold=args.structure_threshold,
+    )
+    with KnowledgeBase.create(args.kb, mln, config) as kb:
+        knowledge = kb.knowledge()
+        print(
+            f"created {args.kb}: {len(knowledge.categories)} categories, "
+            f"{knowledge.triplet_count():,} formulas, strategy {config.strategy}"
+        )
+    return 0
+
+
+def _learn(args: argparse.Namespace) -> int:
+    with KnowledgeBase.open(args.kb) as kb:
+        signature = kb.knowledge().signature
+        mln = load_mln(args.mln, signature=signature) if args.mln is not None else None
+        databases = [load_database(path) for path in args.db]
+        inputs = {
+            str(p): p.read_text(encoding="utf-8")
+            for p in [*([args.mln] if args.mln else []), *args.db]
+        }
+        report = kb.learn(mln, databases, inputs=inputs)
+        if args.format == "json":
+            print(json.dumps(report, indent=2))
+        else:
+            print(f"step {kb.step}: {_summary(report)}")
+    return 0
+
+
+def _summary(report: dict[str, Any]) -> str:
+    kept: dict[str, int] = {}
+    for row in report["formulas"]:
+        if row["kept"] != "untrained":
+            kept[row["kept"]] = kept.get(row["kept"], 0) + 1
+    unknown = report["unknown"]
+    new_constants = sum(len(v) for v in unknown["constants"].values())
+    parts = [
+        f"{report['mode']} learning",
+        f"categories touched {report['categories_touched'] or '-'}",
+        f"unknown: {len(unknown['predicates'])} predicates, {len(unknown['domains'])} domains, "
+        f"{new_constants} constants (known fraction {report['known_fraction']:.2f})",
+        "kept " + (", ".join(f"{k} {v}" for k, v in sorted(kept.items())) or "nothing"),
+    ]
+    if report["categories_created"]:
+        parts.append(f"new categories {report['categories_created']}")
+    if report["categories_merged"]:
+        parts.append(f"merged {report['categories_merged']}")
+    if report["clauses_added"]:
+        parts.append(f"{len(report['clauses_added'])} clauses added")
+    parts.append(f"{report['wall_time'] * 1000:.0f} ms")
+    return "; ".join(parts)
+
+
+def _query(args: argparse.Namespace) -> int:
+    with KnowledgeBase.open(args.kb) as kb:
+        learner = kb.learner()
+        databases = [load_database(path) for path in args.evidence]
+        result = learner.query(databases, query=args.query)
+    text = result.format_result()
+    if args.output is not None:
+        args.output.write_text(text)
+    else:
+        sys.stdout.write(text)
+    for atom in args.explain:
+        print(explain(result, atom.replace(" ", "")).format(), file=sys.stderr)
+    return 0
+
+
+def _show(args: argparse.Namespace) -> int:
+    with KnowledgeBase.open(args.kb) as kb:
+        knowledge = kb.knowledge()
+        step = kb.step
+        config = kb.config
+    if args.format == "json":
+        print(json.dumps(knowledge_to_json(knowledge), indent=2))
+        return 0
+    print(f"knowledge base {args.kb} at step {step} (strategy {config.strategy})")
+    print(f"predicates ({len(knowledge.signature.predicates)}):")
+    for p in knowledge.signature.predicates:
+        print(f"  {p.name}({', '.join(p.domains)})")
+    print(f"domains ({len(knowledge.signature.domains)}):")
+    for d in knowledge.signature.domains:
+        print(f"  {d.name:<16} {len(d):>6,} constants")
+    print(f"categories ({len(knowledge.categories)}):")
+    for c in knowledge.categories:
+        mln, keys = knowledge.to_mln([c.index])
+        domains = ", ".join(sorted(c.domains))
+        print(f"  [{c.index}] domains {{{domains}}}: {len(c.triplets):,} triplets")
+        for t in c.templates:
+            print(f"      template  {format_formula(t.formula)}{'.' if t.hard else ''}")
+        for key, f in zip(keys, mln.formulas, strict=True):
+            triplet = c.triplets[key]
+            print(
+                f"      w={triplet.weight:+.6f}  z={triplet.count:g}  {format_formula(f.formula)}"
+            )
+    return 0
+
+
+def _history(args: argparse.Namespace) -> int:
+    with KnowledgeBase.open(args.kb) as kb:
+        for entry in kb.history():
+            if entry.kind == "learn":
+                what = _summary(entry.report)
+            elif entry.kind == "undo":
+                what = f"back to the state after step {entry.report['to']}"
+            else:
+                what = f"created from an MLN with {entry.report.get('templates', '?')} templates"
+            inputs = ", ".join(f"{Path(n).name} {h[:12]}" for n, h in entry.inputs.items())
+            print(f"{entry.number:>4}  {entry.created}  {entry.kind:<5}  {what}")
+            if inputs:
+                print(f"      inputs: {inputs}")
+    return 0
+
+
+def _undo(args: argparse.Namespace) -> int:
+    with KnowledgeBase.open(args.kb) as kb:
+        kb.undo(args.to)
+        print(f"step {kb.step}: back to the state after step {args.to}")
+    return 0
+
+
+def _export(args: argparse.Namespace) -> int:
+    with KnowledgeBase.open(args.kb) as kb:
+        knowledge = kb.knowledge()
+    if args.format == "json":
+        args.output.write_text(json.dumps(knowledge_to_json(knowledge), indent=2) + "\n")
+    else:
+        args.output.write_text(format_mln(knowledge.to_mln()[0], expand=True))
+    print(f"wrote {args.output}")
+    return 0

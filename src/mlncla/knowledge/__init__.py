@@ -1,0 +1,31 @@
+"""Knowledge layer: MLN-CLA's Knowledge Lists and Categories, strategies, the learner."""
+
+from mlncla.knowledge.counts import COUNT_MODES, evidence_counts
+from mlncla.knowledge.knowledge_list import (
+    FormulaKey,
+    KnowledgeCategory,
+    KnowledgeList,
+    domain_set,
+    template_text,
+)
+from mlncla.knowledge.learner import CumulativeLearner, LearnerConfig, learning_step
+from mlncla.knowledge.report import FormulaChange, StepReport
+from mlncla.knowledge.strategies import STRATEGIES, Strategy, Triplet
+
+__all__ = [
+    "COUNT_MODES",
+    "STRATEGIES",
+    "CumulativeLearner",
+    "FormulaChange",
+    "FormulaKey",
+    "KnowledgeCategory",
+    "KnowledgeList",
+    "LearnerConfig",
+    "StepReport",
+    "Strategy",
+    "Triplet",
+    "domain_set",
+    "evidence_counts",
+    "learning_step",
+    "template_text",
+]

@@ -1,0 +1,275 @@
+"""Knowledge Lists and Knowledge Categories (paper, Definitions 1 and 2).
+
+A :class:`KnowledgeList` holds the predicate declarations P, the domain -> constants map
+D (both in a :class:`~mlncla.model.Signature`) and the categories C. A
+:class:`KnowledgeCategory` has an index, a domain set, the formula templates it owns and
+one triplet (w, z) per formula those templates expand to. A formula's domain set is the
+set of domains of every argument of every predicate in it; it joins the category with
+exactly that domain set, or founds a new one. A category whose domain set is a subset of
+another's is merged into it (into the smallest such superset; ties: the lowest index).
+
+A formula is identified by its *key*: the canonical text of its template and the ``+``
+constants it was expanded with, so a template re-expanded over grown domains keeps the
+triplets of its old formulas and adds ones for the new combinations (weight: the
+template's, count 0).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from mlncla.knowledge.strategies import Kept, Strategy, Triplet
+from mlncla.logic.analysis import atoms
+from mlncla.model.mln import MLN, FormulaTemplate
+from mlncla.model.signature import Signature
+from mlncla.syntax.printer import format_formula
+
+__all__ = ["FormulaKey", "KnowledgeCategory", "KnowledgeList", "domain_set", "template_text"]
+
+FormulaKey = tuple[str, tuple[tuple[str, str], ...]]
+
+
+def template_text(template: FormulaTemplate) -> str:
+    """The canonical text of a template (hard ones end in '.')."""
+    return format_formula(template.formula) + ("." if template.hard else "")
+
+
+def domain_set(template: FormulaTemplate, signature: Signature) -> frozenset[str]:
+    """Domains of all arguments of all predicates of the formula."""
+    found: set[str] = set()
+    for atom in atoms(template.formula):
+        found.update(signature.predicate(atom.predicate).domains)
+    return frozenset(found)
+
+
+@dataclass(frozen=True, eq=False)
+class KnowledgeCategory:
+    index: int
+    domains: frozenset[str]
+    templates: tuple[FormulaTemplate, ...]
+    triplets: Mapping[FormulaKey, Triplet] = field(default_factory=dict)
+
+    @property
+    def texts(self) -> tuple[str, ...]:
+        return tuple(template_text(t) for t in self.templates)
+
+    def predicates(self) -> tuple[str, ...]:
+        names: dict[str, None] = {}
+        for template in self.templates:
+            for atom in atoms(template.formula):
+                names.setdefault(atom.predicate)
+        return tuple(names)
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, KnowledgeCategory):
+            return NotImplemented
+        return (
+            self.index == other.index
+            and self.domains == other.domains
+            and self.texts == other.texts
+            and dict(self.triplets) == dict(other.triplets)
+        )
+
+    __hash__ = None  # type: ignore[assignment]
+
+
+@dataclass(frozen=True, eq=False)
+class KnowledgeList:
+    signature: Signature
+    categories: tuple[KnowledgeCategory, ...] = ()
+    next_index: int = 1
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, KnowledgeList):
+            return NotImplemented
+        return (
+            self.signature == other.signature
+            and self.categories == other.categories
+            and self.next_index == other.next_index
+        )
+
+    __hash__ = None  # type: ignore[assignment]
+
+    # -- access ----------------------------------------------------------------------
+    def category(self, index: int) -> KnowledgeCategory:
+        for c in self.categories:
+            if c.index == index:
+                return c
+        raise KeyError(f"no knowledge category {index}")
+
+    def category_of_predicates(self, predicates: Iterable[str]) -> tuple[int, ...]:
+        """Indices of the categories with a formula on any of ``predicates``."""
+        wanted = set(predicates)
+        return tuple(c.index for c in self.categories if wanted & set(c.predicates()))
+
+    def triplet_count(self) -> int:
+        return sum(len(c.triplets) for c in self.categories)
+
+    # -- building --------------------------------------------------------------------
+    @classmethod
+    def from_mln(cls, mln: MLN, strategy: Strategy) -> KnowledgeList:
+        """The Knowledge List of an MLN: its declarations, domains and categorised formulas,
+        with the MLN's weights and evidence count 0."""
+        weights = {}
+        texts = [template_text(t) for t in mln.templates]
+        for f, w in zip(mln.formulas, mln.weights, strict=True):
+            weights[(texts[f.template], f.binding)] = Triplet(float(w), 0.0)
+        knowledge = cls(mln.signature).with_templates(mln.templates, strategy)
+        return knowledge.with_triplets(weights)
+
+    def with_signature(self, signature: Signature) -> KnowledgeList:
+        """Grown domains or predicates: templates re-expand (new formulas start at their
+        template's weight with count 0) when a domain they expand over has grown."""
+        grown = replace(self, signature=signature)
+        if all(_pools(c, signature) == _pools(c, self.signature) for c in self.categories):
+            return grown
+        return grown._expanded()
+
+    def with_templates(
+        self, templates: Sequence[FormulaTemplate], strategy: Strategy
+    ) -> KnowledgeList:
+        """Add formula templates, each to the category of its domain set (new if none)."""
+        categories = list(self.categories)
+        next_index = self.next_index
+        known = {text for c in categories for text in c.texts}
+        for template in templates:
+            text = template_text(template)
+            if text in known:
+                continue
+            known.add(text)
+            domains = domain_set(template, self.signature)
+            for k, c in enumerate(categories):
+                if c.domains == domains:
+                    categories[k] = replace(c, templates=(*c.templates, template))
+                    break
+            else:
+                categories.append(KnowledgeCategory(next_index, domains, (template,), {}))
+                next_index += 1
+        merged = _merge_subsets(categories, strategy)
+        return KnowledgeList(self.signature, tuple(merged), next_index)._expanded()
+
+    def with_triplets(self, updates: Mapping[FormulaKey, Triplet]) -> KnowledgeList:
+        """Replace the triplets of the given formulas (other formulas are unchanged)."""
+        categories = []
+        for c in self.categories:
+            changed = {k: updates[k] for k in c.triplets if k in updates}
+            categories.append(replace(c, triplets={**c.triplets, **changed}) if changed else c)
+        return replace(self, categories=tuple(categories))
+
+    def _expanded(self) -> KnowledgeList:
+        categories = []
+        for c in self.categories:
+            mln, keys = self.to_mln([c.index])
+            triplets = dict(c.triplets)
+            for key, weight in zip(keys, mln.weights, strict=True):
+                triplets.setdefault(key, Triplet(float(weight), 0.0))
+            categories.append(replace(c, triplets=triplets))
+        return replace(self, categories=tuple(categories))
+
+    # -- conversion --------------------------------------------------------------------
+    def to_mln(
+        self, indices: Iterable[int] | None = None, signature: Signature | None = None
+    ) -> tuple[MLN, list[FormulaKey]]:
+        """The categories (all by default) as one MLN with their current weights, and the
+        key of each of its formulas."""
+        wanted = None if indices is None else set(indices)
+        chosen = [c for c in self.categories if wanted is None or c.index in wanted]
+        templates = [t for c in chosen for t in c.templates]
+        mln, keys = _expansion(tuple(templates), signature or self.signature)
+        triplets: dict[FormulaKey, Triplet] = {}
+        for c in chosen:
+            triplets.update(c.triplets)
+        weights = np.array(
+            [
+                triplets[k].weight if k in triplets else templates[f.template].initial_weight
+                for k, f in zip(keys, mln.formulas, strict=True)
+            ]
+        )
+        return mln.with_weights(weights), keys
+
+
+def _pools(category: KnowledgeCategory, signature: Signature) -> tuple[tuple[str, ...], ...]:
+    """The constants each '+' variable of the category's templates ranges over."""
+    pools = []
+    for template in category.templates:
+        domains = dict(template.variable_domains)
+        for variable in template.plus_variables:
+            domain = domains[variable]
+            pools.append(signature.domain(domain).constants if signature.has_domain(domain) else ())
+    return tuple(pools)
+
+
+_EXPANSIONS: dict[tuple[object, ...], tuple[MLN, list[FormulaKey]]] = {}
+
+
+def _expansion(
+    templates: tuple[FormulaTemplate, ...], signature: Signature
+) -> tuple[MLN, list[FormulaKey]]:
+    """``MLN.from_templates`` with a cache: expanding the 1,414 affordance formulas costs
+    tens of milliseconds, and a learning step needs the same expansion several times."""
+    texts = tuple(template_text(t) for t in templates)
+    pools: list[tuple[str, ...]] = []
+    for template in templates:
+        domains = dict(template.variable_domains)
+        pools.extend(signature.domain(domains[v]).constants for v in template.plus_variables)
+    cache_key = (texts, tuple(pools))
+    cached = _EXPANSIONS.get(cache_key)
+    if cached is None:
+        mln = MLN.from_templates(signature, list(templates))
+        keys = [(texts[f.template], f.binding) for f in mln.formulas]
+        if len(_EXPANSIONS) > 64:
+            _EXPANSIONS.clear()
+        _EXPANSIONS[cache_key] = cached = (mln, keys)
+    mln, keys = cached
+    return mln.with_signature(signature), keys
+
+
+def _merge_subsets(
+    categories: list[KnowledgeCategory], strategy: Strategy
+) -> list[KnowledgeCategory]:
+    """Merge every category whose domain set is a subset of another's into the smallest
+    superset (ties: lowest index), until none is left."""
+    changed = True
+    while changed:
+        changed = False
+        for small in sorted(categories, key=lambda c: (len(c.domains), c.index)):
+            supersets = [c for c in categories if c is not small and small.domains <= c.domains]
+            if not supersets:
+                continue
+            target = min(supersets, key=lambda c: (len(c.domains), c.index))
+            categories = [
+                merge_categories(target, small, strategy) if c is target else c
+                for c in categories
+                if c is not small
+            ]
+            changed = True
+            break
+    return sorted(categories, key=lambda c: c.index)
+
+
+def merge_categories(
+    into: KnowledgeCategory, other: KnowledgeCategory, strategy: Strategy
+) -> KnowledgeCategory:
+    """Domain union, templates joined, triplets merged (conflicts by ``strategy``)."""
+    texts = set(into.texts)
+    templates = into.templates + tuple(t for t in other.templates if template_text(t) not in texts)
+    triplets, _ = merge_triplets(into.triplets, other.triplets, strategy)
+    return KnowledgeCategory(into.index, into.domains | other.domains, templates, triplets)
+
+
+def merge_triplets(
+    old: Mapping[FormulaKey, Triplet], new: Mapping[FormulaKey, Triplet], strategy: Strategy
+) -> tuple[dict[FormulaKey, Triplet], dict[FormulaKey, Kept | str]]:
+    """Triplets of ``new`` merged into ``old``; and per new formula, what happened."""
+    merged = dict(old)
+    decisions: dict[FormulaKey, Kept | str] = {}
+    for key, triplet in new.items():
+        if key in merged:
+            merged[key], decisions[key] = strategy.merge(merged[key], triplet)
+        else:
+            merged[key] = triplet
+            decisions[key] = "added"
+    return merged, decisions

@@ -1,0 +1,367 @@
+"""MLN-CLA: the cumulative learner (paper, section "Method").
+
+A learning step takes new formulas (an MLN), new evidence (databases) or both:
+
+1. compare its predicates, domains and constants with the Knowledge List (known /
+   unknown); every predicate of a database must be declared, here or before;
+2. grow the Knowledge List: new declarations, constants, and formulas (into categories by
+   domain set; '+' templates re-expand over grown domains; a new predicate with no
+   formula gets a zero-weight, zero-count unit triplet);
+3. the categories the evidence touches become standalone MLNs with their current weights
+   and are trained on the step's evidence -- discriminatively on the configured query
+   predicates, generatively for a category without any -- or, when the step brings
+   nothing unknown (known fraction >= ``structure_threshold``), structure-learned;
+4. the trained triplets (w2, z2) are merged into the Knowledge List with the strategy.
+
+:func:`learning_step` is a pure function: the learner's state changes only when it
+returns, so a failing step changes nothing.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from mlncla.errors import MlnclaError
+from mlncla.inference import InferenceResult, infer
+from mlncla.knowledge.counts import COUNT_MODES, evidence_counts
+from mlncla.knowledge.elements import StepElements, step_elements, working_signature
+from mlncla.knowledge.knowledge_list import FormulaKey, KnowledgeList, merge_triplets
+from mlncla.knowledge.report import FormulaChange, StepReport
+from mlncla.knowledge.strategies import STRATEGIES, Strategy, Triplet
+from mlncla.learning import learn_weights
+from mlncla.logic.analysis import predicates as formula_predicates
+from mlncla.logic.formula import Atom, Variable
+from mlncla.model.evidence import Database, Evidence
+from mlncla.model.mln import MLN, FormulaTemplate
+from mlncla.syntax.printer import format_formula
+
+__all__ = ["CumulativeLearner", "LearnerConfig", "learning_step"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class LearnerConfig:
+    """How the cumulative learner learns.
+
+    strategy
+        ``naive``, ``conservative``, ``balanced`` (paper) or ``bayes``, or any registered.
+    query
+        Query predicates: categories with one are trained discriminatively on them.
+    count_mode
+        Evidence count z: ``predicate`` (paper) or ``literal``.
+    structure_threshold
+        Structure-learn when the known fraction of the step's elements is at least this
+        (1.0: only when everything is known); ``None`` never structure-learns.
+    prior_stdev, prior_mean
+        The training prior (default as in Alchemy: stdev 2 discriminative, 100 generative;
+        mean 0). The ``bayes`` strategy sets its own per-formula prior.
+    """
+
+    strategy: str = "balanced"
+    query: tuple[str, ...] = ()
+    count_mode: str = "predicate"
+    structure_threshold: float | None = 1.0
+    prior_stdev: float | None = None
+    prior_mean: str = "zero"
+    max_iterations: int = 1000
+    exact_max_atoms: int = 12
+
+    def __post_init__(self) -> None:
+        STRATEGIES.get(self.strategy)  # unknown names list the valid ones
+        if self.count_mode not in COUNT_MODES:
+            raise MlnclaError(
+                f"unknown evidence count mode {self.count_mode!r} (valid: {', '.join(COUNT_MODES)})"
+            )
+        if self.structure_threshold is not None and not 0.0 <= self.structure_threshold <= 1.0:
+            raise MlnclaError(
+                f"structure_threshold must be in [0, 1] or None, got {self.structure_threshold}"
+            )
+        if self.prior_mean not in ("zero", "initial"):
+            raise MlnclaError(f"prior_mean must be 'zero' or 'initial', not {self.prior_mean!r}")
+        object.__setattr__(self, "query", tuple(self.query))
+
+    @property
+    def strategy_object(self) -> Strategy:
+        return STRATEGIES.get(self.strategy)
+
+
+def _unit_templates(
+    knowledge: KnowledgeList, elements: StepElements, mln: MLN | None
+) -> list[FormulaTemplate]:
+    """Zero-weight unit clauses for new predicates that no formula mentions."""
+    mentioned: set[str] = set()
+    for category in knowledge.categories:
+        mentioned.update(category.predicates())
+    if mln is not None:
+        for template in mln.templates:
+            mentioned.update(formula_predicates(template.formula))
+    units = []
+    for name in elements.unknown_predicates:
+        if name in mentioned:
+            continue
+        decl = elements.signature.predicate(name)
+        names = [f"a{i + 1}" for i in range(decl.arity)]
+        atom = Atom(name, tuple(Variable(n) for n in names))
+        units.append(
+            FormulaTemplate(atom, 0.0, False, tuple(zip(names, decl.domains, strict=True)))
+        )
+    return units
+
+
+def learning_step(
+    knowledge: KnowledgeList,
+    config: LearnerConfig,
+    mln: MLN | None = None,
+    databases: Sequence[Database] = (),
+) -> tuple[KnowledgeList, StepReport]:
+    """One MLN-CLA step; returns the new Knowledge List and the report (pure).
+
+    Raises
+    ------
+    MlnclaError
+        Bad input (undeclared predicate in a database, conflicting declaration, ...);
+        nothing is changed.
+    """
+    started = time.perf_counter()
+    if mln is None and not databases:
+        raise MlnclaError("a learning step needs an MLN, a database or both")
+    strategy = config.strategy_object
+    elements = step_elements(knowledge.signature, mln, databases)
+    before = {index: c for c in knowledge.categories for index in [c.index]}
+    grown = knowledge.with_signature(elements.signature)
+    new_templates = list(mln.templates) if mln is not None else []
+    new_templates += _unit_templates(knowledge, elements, mln)
+    grown = grown.with_templates(new_templates, strategy) if new_templates else grown
+    created = tuple(c.index for c in grown.categories if c.index not in before)
+    merged = tuple(
+        (index, next(c.index for c in grown.categories if before[index].domains <= c.domains))
+        for index in before
+        if index not in {c.index for c in grown.categories}
+    )
+    db_predicates = {lit.predicate for db in databases for lit in db.literals}
+    touched = grown.category_of_predicates(db_predicates) if databases else ()
+    known_fraction = elements.known_fraction
+    mode = "none"
+    methods: dict[int, str] = {}
+    trained: dict[FormulaKey, Triplet] = {}
+    clauses: tuple[str, ...] = ()
+    if touched:
+        if config.structure_threshold is not None and known_fraction >= config.structure_threshold:
+            mode = "structure"
+            grown, trained, clauses = _structure_step(grown, touched, databases, config, strategy)
+            methods = dict.fromkeys(touched, "structure")
+        else:
+            mode = "weights"
+            for index in touched:
+                methods[index], found = _train_category(grown, index, databases, config, strategy)
+                trained.update(found)
+    old_triplets = {k: t for c in grown.categories for k, t in c.triplets.items()}
+    merged_triplets, decisions = merge_triplets(
+        {k: old_triplets[k] for k in trained if k in old_triplets}, trained, strategy
+    )
+    result = grown.with_triplets(merged_triplets)
+    report = StepReport(
+        mode=mode,
+        known={
+            "predicates": list(elements.known_predicates),
+            "domains": list(elements.known_domains),
+            "constants": {k: list(v) for k, v in elements.known_constants.items()},
+        },
+        unknown={
+            "predicates": list(elements.unknown_predicates),
+            "domains": list(elements.unknown_domains),
+            "constants": {k: list(v) for k, v in elements.unknown_constants.items()},
+        },
+        known_fraction=known_fraction,
+        categories_touched=tuple(touched),
+        categories_created=created,
+        categories_merged=merged,
+        methods=methods,
+        formulas=_changes(knowledge, result, touched, trained, decisions),
+        clauses_added=clauses,
+        wall_time=time.perf_counter() - started,
+    )
+    return result, report
+
+
+def _train_category(
+    knowledge: KnowledgeList,
+    index: int,
+    databases: Sequence[Database],
+    config: LearnerConfig,
+    strategy: Strategy,
+) -> tuple[str, dict[FormulaKey, Triplet]]:
+    category = knowledge.category(index)
+    full, _ = knowledge.to_mln([index])
+    signature = working_signature(knowledge.signature, full)
+    mln, keys = knowledge.to_mln([index], signature=signature)
+    names = category.predicates()
+    query = [q for q in config.query if q in names]
+    method = "discriminative" if query else "generative"
+    default_stdev = config.prior_stdev or (2.0 if query else 100.0)
+    triplets = category.triplets
+    priors = [strategy.prior(triplets[k], default_stdev) if k in triplets else None for k in keys]
+    prior_mean: object = config.prior_mean
+    prior_stdev: object = config.prior_stdev
+    if any(p is not None for p in priors):
+        base_mean = np.array(mln.weights) if config.prior_mean == "initial" else np.zeros(len(keys))
+        prior_mean = np.array([p[0] if p else base_mean[i] for i, p in enumerate(priors)])
+        prior_stdev = np.array([p[1] if p else default_stdev for p in priors])
+    result = learn_weights(
+        mln,
+        databases,
+        method=method,
+        query=query or names,
+        prior_stdev=prior_stdev,  # type: ignore[arg-type]
+        prior_mean=prior_mean,  # type: ignore[arg-type]
+        max_iterations=config.max_iterations,
+        exact_max_atoms=config.exact_max_atoms,
+    )
+    counts = evidence_counts(mln, databases, config.count_mode)
+    return method, {
+        key: Triplet(float(w), float(z))
+        for key, w, z, hard in zip(keys, result.mln.weights, counts, mln.hard, strict=True)
+        if not hard
+    }
+
+
+def _structure_step(
+    knowledge: KnowledgeList,
+    touched: Sequence[int],
+    databases: Sequence[Database],
+    config: LearnerConfig,
+    strategy: Strategy,
+) -> tuple[KnowledgeList, dict[FormulaKey, Triplet], tuple[str, ...]]:
+    """Merge the touched categories' MLNs, learn structure on the new evidence, and bring
+    the learned clauses (new categories if need be) and weights back."""
+    from mlncla.structure import learn_structure  # type: ignore[attr-defined, unused-ignore]
+
+    full, _ = knowledge.to_mln(touched)
+    signature = working_signature(knowledge.signature, full)
+    mln, keys = knowledge.to_mln(touched, signature=signature)
+    predicates = sorted({p for i in touched for p in knowledge.category(i).predicates()})
+    result = learn_structure(mln, databases, predicates=predicates)
+    learned = result.mln
+    new_templates = list(learned.templates[len(mln.templates) :])
+    grown = knowledge.with_templates(new_templates, strategy) if new_templates else knowledge
+    learned_keys = keys + [key for key in _keys_of(learned)[len(keys) :]]
+    counts = evidence_counts(learned, databases, config.count_mode)
+    trained = {
+        key: Triplet(float(w), float(z))
+        for key, w, z, hard in zip(learned_keys, learned.weights, counts, learned.hard, strict=True)
+        if not hard
+    }
+    return grown, trained, tuple(format_formula(t.formula) for t in new_templates)
+
+
+def _keys_of(mln: MLN) -> list[FormulaKey]:
+    from mlncla.knowledge.knowledge_list import template_text
+
+    texts = [template_text(t) for t in mln.templates]
+    return [(texts[f.template], f.binding) for f in mln.formulas]
+
+
+def _changes(
+    before: KnowledgeList,
+    after: KnowledgeList,
+    touched: Sequence[int],
+    trained: dict[FormulaKey, Triplet],
+    decisions: dict[FormulaKey, str],
+) -> tuple[FormulaChange, ...]:
+    old = {k: t for c in before.categories for k, t in c.triplets.items()}
+    rows = []
+    for category in after.categories:
+        if category.index not in touched and all(k in old for k in category.triplets):
+            continue
+        mln, keys = after.to_mln([category.index])
+        for key, formula in zip(keys, mln.formulas, strict=True):
+            current = category.triplets.get(key)
+            if current is None:
+                continue
+            previous = old.get(key)
+            new = trained.get(key)
+            kept = decisions.get(key, "untrained" if previous is not None else "added")
+            rows.append(
+                FormulaChange(
+                    formula=format_formula(formula.formula),
+                    category=category.index,
+                    weight_before=None if previous is None else previous.weight,
+                    count_before=None if previous is None else previous.count,
+                    weight_trained=None if new is None else new.weight,
+                    count_step=None if new is None else new.count,
+                    weight_after=current.weight,
+                    count_after=current.count,
+                    kept=kept,
+                )
+            )
+    return tuple(rows)
+
+
+class CumulativeLearner:
+    """Holds a Knowledge List and learns from a stream of steps.
+
+    >>> from mlncla.syntax import parse_database, parse_mln
+    >>> mln = parse_mln("object = {Ball}\\nShape(object, shape)\\nAff(object, action)\\n"
+    ...                 "Shape(o, +s) => Aff(o, +a)")
+    >>> learner = CumulativeLearner.from_mln(mln, LearnerConfig(query=("Aff",)))
+    >>> db = parse_database("Shape(Ball, Round)\\nAff(Ball, Throw)")
+    >>> report = learner.learn(evidence=db)
+    >>> report.mode, report.unknown["constants"]
+    ('weights', {'shape': ['Round'], 'action': ['Throw']})
+    """
+
+    def __init__(self, knowledge: KnowledgeList, config: LearnerConfig) -> None:
+        self._knowledge = knowledge
+        self.config = config
+
+    @classmethod
+    def from_mln(cls, mln: MLN, config: LearnerConfig | None = None) -> CumulativeLearner:
+        config = config or LearnerConfig()
+        return cls(KnowledgeList.from_mln(mln, config.strategy_object), config)
+
+    @property
+    def knowledge(self) -> KnowledgeList:
+        return self._knowledge
+
+    def learn(
+        self, mln: MLN | None = None, evidence: Database | Sequence[Database] | None = None
+    ) -> StepReport:
+        """One learning step (see :func:`learning_step`); the state changes only on success."""
+        databases = [evidence] if isinstance(evidence, Database) else list(evidence or ())
+        knowledge, report = learning_step(self._knowledge, self.config, mln, databases)
+        self._knowledge = knowledge
+        return report
+
+    def to_mln(self) -> MLN:
+        """The whole Knowledge List as one MLN (all categories, current weights)."""
+        return self._knowledge.to_mln()[0]
+
+    def query(
+        self,
+        evidence: Evidence | Database | Sequence[Database],
+        *,
+        query: Sequence[str] | None = None,
+        **options: object,
+    ) -> InferenceResult:
+        """Marginals of the query predicates given ``evidence`` (exact where possible).
+
+        Only the evidence's own objects are grounded (open domains keep just the
+        constants formulas mention), as Alchemy does with a model that declares none.
+        """
+        names = list(query or self.config.query)
+        if not names:
+            raise MlnclaError("no query predicates", hint="pass query=[...] or configure them")
+        full = self.to_mln()
+        signature = working_signature(full.signature, full)
+        mln = full.with_signature(signature)
+        if isinstance(evidence, Database):
+            evidence = [evidence]
+        if isinstance(evidence, Evidence):
+            evidence = list(evidence.databases)
+        return infer(mln, evidence, query=names, **options)  # type: ignore[arg-type]
+
+    def replace_config(self, **changes: object) -> CumulativeLearner:
+        return CumulativeLearner(self._knowledge, replace(self.config, **changes))  # type: ignore[arg-type]
