@@ -55,11 +55,16 @@ class Explanation:
         ]
         if not self.terms:
             lines.append("  no ground formula touches it given the evidence")
-        width = max((len(t.text) for t in self.terms), default=0)
-        for t in self.terms:
+        shown = [t for t in self.terms if t.hard or t.contribution != 0]
+        width = max((len(t.text) for t in shown), default=0)
+        for t in shown:
             pull = "hard" if t.hard else f"{t.contribution:+.3f}"
-            verdict = "supports" if t.supports else "opposes" if t.contribution < 0 else "neutral"
+            verdict = (
+                "supports" if t.supports else "opposes" if t.contribution < 0 else "constrains"
+            )
             lines.append(f"  {pull:>8}  {t.text:<{width}}  {verdict}")
+        if len(shown) < len(self.terms):
+            lines.append(f"  (and {len(self.terms) - len(shown)} ground formulas of weight 0)")
         return "\n".join(lines)
 
 

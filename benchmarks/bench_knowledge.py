@@ -1,0 +1,78 @@
+"""One MLN-CLA learning step on the affordance knowledge base (issue: cumulative learner).
+
+    python benchmarks/bench_knowledge.py        # writes benchmarks/results/knowledge.json
+
+After warm-up: a step that adds 5 new training objects (all 4 categories touched), in
+memory (``CumulativeLearner.learn``) and stored (``KnowledgeBase.learn``: one SQLite
+transaction with the full snapshot), per strategy. Also the test AUC after all 8 steps.
+"""
+
+from __future__ import annotations
+
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).parent))
+from common import write_report  # noqa: E402
+
+from mlncla.datasets import dataset_path  # noqa: E402
+from mlncla.experiments import roc_auc  # noqa: E402
+from mlncla.knowledge import CumulativeLearner, LearnerConfig  # noqa: E402
+from mlncla.model import Database  # noqa: E402
+from mlncla.store import KnowledgeBase  # noqa: E402
+from mlncla.syntax import load_database, load_mln  # noqa: E402
+
+
+def main() -> None:
+    data = dataset_path("zhu2014")
+    mln = load_mln(data / "affordance.mln")
+    train = load_database(data / "train.db")
+    test = load_database(data / "test.db")
+    truth = {
+        f"{lit.predicate}({','.join(lit.args)})"
+        for lit in load_database(data / "test_truth.db").literals
+    }
+    objects = list(dict.fromkeys(lit.args[0] for lit in train.literals))
+    batches = [
+        Database(tuple(lit for lit in train.literals if lit.args[0] in set(objects[i : i + 5])))
+        for i in range(0, 40, 5)
+    ]
+    results = []
+    for strategy in ("naive", "conservative", "balanced", "bayes"):
+        config = LearnerConfig(strategy=strategy, query=("HasAffordance",))
+        learner = CumulativeLearner.from_mln(mln, config)
+        memory = []
+        for batch in batches:
+            start = time.perf_counter()
+            report = learner.learn(evidence=batch)
+            memory.append(time.perf_counter() - start)
+            assert report.categories_touched == (1, 2, 3, 4)
+        result = learner.query(test)
+        auc = roc_auc([n in truth for n in result.names()], result.probabilities)
+        with tempfile.TemporaryDirectory() as folder:
+            with KnowledgeBase.create(Path(folder) / "kb.sqlite", mln, config) as kb:
+                stored = []
+                for batch in batches:
+                    start = time.perf_counter()
+                    kb.learn(databases=[batch])
+                    stored.append(time.perf_counter() - start)
+        row = {
+            "strategy": strategy,
+            "step_in_memory": {"median_s": statistics.median(memory[1:]), "max_s": max(memory[1:])},
+            "step_stored": {"median_s": statistics.median(stored[1:]), "max_s": max(stored[1:])},
+            "target_s": 0.1,
+            "test_auc_after_8_steps": auc,
+        }
+        results.append(row)
+        print(
+            f"{strategy:<13} step {row['step_in_memory']['median_s'] * 1000:6.1f} ms in memory, "
+            f"{row['step_stored']['median_s'] * 1000:6.1f} ms stored; test AUC after 8 steps {auc:.4f}"
+        )
+    print(f"wrote {write_report('knowledge', results)}")
+
+
+if __name__ == "__main__":
+    main()
