@@ -16,14 +16,14 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).parent))
-from common import write_report  # noqa: E402
+from common import write_report
 
-from mlncla.datasets import dataset_path  # noqa: E402
-from mlncla.experiments import roc_auc  # noqa: E402
-from mlncla.knowledge import CumulativeLearner, LearnerConfig  # noqa: E402
-from mlncla.model import Database  # noqa: E402
-from mlncla.store import KnowledgeBase  # noqa: E402
-from mlncla.syntax import load_database, load_mln  # noqa: E402
+from mlncla.datasets import dataset_path
+from mlncla.experiments import roc_auc
+from mlncla.knowledge import CumulativeLearner, LearnerConfig
+from mlncla.model import Database
+from mlncla.store import KnowledgeBase
+from mlncla.syntax import load_database, load_mln
 
 
 def main() -> None:
@@ -52,13 +52,15 @@ def main() -> None:
             assert report.categories_touched == (1, 2, 3, 4)
         result = learner.query(test)
         auc = roc_auc([n in truth for n in result.names()], result.probabilities)
-        with tempfile.TemporaryDirectory() as folder:
-            with KnowledgeBase.create(Path(folder) / "kb.sqlite", mln, config) as kb:
-                stored = []
-                for batch in batches:
-                    start = time.perf_counter()
-                    kb.learn(databases=[batch])
-                    stored.append(time.perf_counter() - start)
+        stored = []
+        with (
+            tempfile.TemporaryDirectory() as folder,
+            KnowledgeBase.create(Path(folder) / "kb.sqlite", mln, config) as kb,
+        ):
+            for batch in batches:
+                start = time.perf_counter()
+                kb.learn(databases=[batch])
+                stored.append(time.perf_counter() - start)
         row = {
             "strategy": strategy,
             "step_in_memory": {"median_s": statistics.median(memory[1:]), "max_s": max(memory[1:])},
@@ -69,7 +71,8 @@ def main() -> None:
         results.append(row)
         print(
             f"{strategy:<13} step {row['step_in_memory']['median_s'] * 1000:6.1f} ms in memory, "
-            f"{row['step_stored']['median_s'] * 1000:6.1f} ms stored; test AUC after 8 steps {auc:.4f}"
+            f"{row['step_stored']['median_s'] * 1000:6.1f} ms stored; "
+            f"test AUC after 8 steps {auc:.4f}"
         )
     print(f"wrote {write_report('knowledge', results)}")
 

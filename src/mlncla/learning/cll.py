@@ -184,7 +184,11 @@ class ConditionalLikelihood:
     def _layout(
         self,
     ) -> tuple[
-        NDArray[np.int64], NDArray[np.int64], NDArray[np.float64], NDArray[np.int64], NDArray[np.int64]
+        NDArray[np.int64],
+        NDArray[np.int64],
+        NDArray[np.float64],
+        NDArray[np.int64],
+        NDArray[np.int64],
     ]:
         cached = self.__dict__.get("_layout_cache")
         if cached is None:
@@ -217,9 +221,7 @@ class SumObjective:
     def gradient_error(self, w: NDArray[np.float64]) -> NDArray[np.float64]:
         """Monte Carlo standard error of the gradient (0 for exact parts)."""
         squares = [
-            part.gradient_error(w) ** 2
-            for part in self.parts
-            if hasattr(part, "gradient_error")
+            part.gradient_error(w) ** 2 for part in self.parts if hasattr(part, "gradient_error")
         ]
         return np.sqrt(sum(squares)) if squares else np.zeros_like(w)
 
