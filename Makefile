@@ -15,8 +15,9 @@ $(VENV)/.installed: $(BIN)/python pyproject.toml
 	$(BIN)/python -m pip install --quiet -e '.[test]'
 	touch $@
 
+# The main job: the paper's "learning new constants" experiment, quick preset (20 runs).
 run: $(VENV)/.installed
-	$(BIN)/mlncla check $(DATA)/affordance.mln $(DATA)/train.db $(DATA)/test.db
+	$(BIN)/mlncla experiment constants --preset quick --jobs 2 --out results/constants
 
 lint: $(VENV)/.installed
 	$(BIN)/ruff check src tests benchmarks

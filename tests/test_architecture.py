@@ -11,10 +11,10 @@ from pathlib import Path
 
 SRC = Path(__file__).parents[1] / "src" / "mlncla"
 LAYERS = [
-    "datasets",
     "logic",
     "model",
     "syntax",
+    "datasets",
     "grounding",
     "inference",
     "learning",

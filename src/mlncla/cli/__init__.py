@@ -14,7 +14,7 @@ __all__ = ["build_parser", "main"]
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from mlncla.cli import check, infer, kb, learn
+    from mlncla.cli import check, experiment, infer, kb, learn
 
     parser = argparse.ArgumentParser(
         prog="mlncla",
@@ -26,6 +26,7 @@ def build_parser() -> argparse.ArgumentParser:
     infer.register(commands)
     learn.register(commands)
     kb.register(commands)
+    experiment.register(commands)
     return parser
 
 

@@ -12,11 +12,15 @@ from mlncla.logic.analysis import constants as formula_constants
 from mlncla.logic.analysis import predicates as formula_predicates
 from mlncla.logic.formula import Constant
 from mlncla.model.evidence import Database, extend_signature
-from mlncla.model.mln import MLN
+from mlncla.model.mln import MLN, FormulaTemplate
 from mlncla.model.signature import Domain, Signature
-from mlncla.syntax.printer import format_declaration
+from mlncla.syntax.printer import format_declaration, format_formula
 
 __all__ = ["StepElements", "step_elements", "working_signature"]
+
+
+def _template_text(template: FormulaTemplate) -> str:
+    return format_formula(template.formula) + ("." if template.hard else "")
 
 
 @dataclass(frozen=True)
@@ -28,6 +32,8 @@ class StepElements:
     unknown_domains: tuple[str, ...]
     known_constants: dict[str, tuple[str, ...]]
     unknown_constants: dict[str, tuple[str, ...]]
+    known_formulas: tuple[str, ...] = ()
+    unknown_formulas: tuple[str, ...] = ()
 
     @property
     def known_fraction(self) -> float:
@@ -35,11 +41,13 @@ class StepElements:
             len(self.known_predicates)
             + len(self.known_domains)
             + sum(len(v) for v in self.known_constants.values())
+            + len(self.known_formulas)
         )
         unknown = (
             len(self.unknown_predicates)
             + len(self.unknown_domains)
             + sum(len(v) for v in self.unknown_constants.values())
+            + len(self.unknown_formulas)
         )
         return known / (known + unknown) if known + unknown else 1.0
 
@@ -71,9 +79,15 @@ def _merge_signatures(base: Signature, extra: Signature) -> Signature:
 
 
 def step_elements(
-    knowledge_signature: Signature, mln: MLN | None, databases: Sequence[Database]
+    knowledge_signature: Signature,
+    mln: MLN | None,
+    databases: Sequence[Database],
+    known_templates: frozenset[str] = frozenset(),
 ) -> StepElements:
     """Validate the step's input against the Knowledge List and sort its elements.
+
+    Elements are predicates, domains, constants and formulas (a formula is known when the
+    Knowledge List already has its template; ``known_templates`` are their texts).
 
     Every predicate in a database must be declared, in the knowledge base or in the
     step's MLN; constants of any domain are accepted (domains grow from evidence).
@@ -142,7 +156,10 @@ def step_elements(
         )
         known_c[domain] = tuple(c for c in names if c in index)
         unknown_c[domain] = tuple(c for c in names if c not in index)
+    texts = [] if mln is None else [_template_text(t) for t in mln.templates]
     return StepElements(
+        known_formulas=tuple(t for t in texts if t in known_templates),
+        unknown_formulas=tuple(t for t in texts if t not in known_templates),
         signature=grown,
         known_predicates=tuple(p for p in predicates if knowledge_signature.has_predicate(p)),
         unknown_predicates=tuple(p for p in predicates if not knowledge_signature.has_predicate(p)),

@@ -129,7 +129,8 @@ def learning_step(
     if mln is None and not databases:
         raise MlnclaError("a learning step needs an MLN, a database or both")
     strategy = config.strategy_object
-    elements = step_elements(knowledge.signature, mln, databases)
+    known_templates = frozenset(text for c in knowledge.categories for text in c.texts)
+    elements = step_elements(knowledge.signature, mln, databases, known_templates)
     before = {index: c for c in knowledge.categories for index in [c.index]}
     grown = knowledge.with_signature(elements.signature)
     new_templates = list(mln.templates) if mln is not None else []
@@ -169,11 +170,13 @@ def learning_step(
             "predicates": list(elements.known_predicates),
             "domains": list(elements.known_domains),
             "constants": {k: list(v) for k, v in elements.known_constants.items()},
+            "formulas": list(elements.known_formulas),
         },
         unknown={
             "predicates": list(elements.unknown_predicates),
             "domains": list(elements.unknown_domains),
             "constants": {k: list(v) for k, v in elements.unknown_constants.items()},
+            "formulas": list(elements.unknown_formulas),
         },
         known_fraction=known_fraction,
         categories_touched=tuple(touched),

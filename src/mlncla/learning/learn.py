@@ -23,6 +23,7 @@ from mlncla.learning.pll import PseudoLikelihood
 from mlncla.logic.formula import Atom, Variable
 from mlncla.model.evidence import Database
 from mlncla.model.mln import MLN, FormulaTemplate
+from mlncla.model.signature import Domain, Signature
 from mlncla.model.typing import undeclared_predicate
 from mlncla.syntax.printer import format_formula
 
@@ -60,6 +61,22 @@ class LearningResult:
             LearnedWeight(format_formula(f.formula), f.template, f.binding, float(w))
             for f, w in zip(self.mln.formulas, self.mln.weights, strict=True)
         ]
+
+
+def _model_signature(learned: MLN, given: MLN) -> Signature:
+    """The learned MLN's signature without the training objects: domains that '+'
+    templates expand over keep every constant (their formulas exist now), other domains go
+    back to the given model's constants, so inference grounds only its own evidence."""
+    plus = {dict(t.variable_domains)[v] for t in learned.templates for v in t.plus_variables}
+    domains = []
+    for d in learned.signature.domains:
+        if d.name in plus:
+            domains.append(d)
+        elif given.signature.has_domain(d.name):
+            domains.append(given.signature.domain(d.name))
+        else:
+            domains.append(Domain(d.name, (), d.declared, d.span))
+    return Signature(tuple(domains), learned.signature.predicates)
 
 
 def add_unit_clauses(mln: MLN, predicates: Iterable[str] | None = None) -> MLN:
@@ -209,8 +226,9 @@ def learn_weights(
     options = OptimizerOptions(max_iterations=max_iterations, gradient_tolerance=gradient_tolerance)
     found = optimize(problem, initial[free], options, progress)
     weights = problem.expand(found.x)
+    learned = expanded.with_weights(weights)
     return LearningResult(
-        mln=expanded.with_weights(weights),
+        mln=learned.with_signature(_model_signature(learned, mln)),
         method=method,
         optimizer=optimizer,
         trace=found.trace,

@@ -1,0 +1,88 @@
+"""``mlncla experiment constants|formulas|marginals|plot``: the paper's experiments."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+from mlncla.experiments import EXPERIMENTS, run_experiment
+from mlncla.experiments.plots import plot_results
+from mlncla.experiments.results import load_results
+
+__all__ = ["register", "table"]
+
+
+def register(commands: Any) -> None:
+    parser = commands.add_parser(
+        "experiment",
+        help="run the paper's experiments on the bundled affordance data",
+        description="Reproduce the experiments of MLN-CLA (Potter, Burghouts & Sijs) on the "
+        "bundled reconstruction of the Zhu et al. (2014) affordance KB: results as JSON and "
+        "CSV with the config, seed, version and timings, and the figures as PNG and SVG.",
+    )
+    sub = parser.add_subparsers(dest="experiment", metavar="EXPERIMENT", required=True)
+    for name in EXPERIMENTS:
+        run = sub.add_parser(name, help=f"the {name} experiment")
+        run.add_argument("--preset", choices=("paper", "quick", "smoke"), default="quick")
+        run.add_argument("--runs", type=int, default=None, help="override the preset's runs")
+        run.add_argument("--seed", type=int, default=0)
+        run.add_argument("--jobs", type=int, default=1, help="parallel processes (joblib)")
+        run.add_argument(
+            "--scheduler", default=None, metavar="ADDRESS", help="run on a Dask cluster"
+        )
+        run.add_argument("--out", type=Path, default=Path("results") / name, metavar="DIR")
+        run.set_defaults(run=_run, name=name)
+    plot = sub.add_parser("plot", help="redraw the figures of saved results")
+    plot.add_argument("folder", type=Path, metavar="DIR")
+    plot.set_defaults(run=_plot)
+
+
+def table(results: dict[str, Any]) -> str:
+    """Mean AUC per step (rows) and learner (columns), as fixed-width text."""
+    summary = results["summary"]
+    learners = list(dict.fromkeys(r["learner"] for r in summary))
+    steps = sorted({r["step"] for r in summary})
+    cell = {(r["learner"], r["step"]): r for r in summary}
+    width = max(12, *(len(name) for name in learners))
+    head = "step  " + "".join(f"{name:>{width + 2}}" for name in learners)
+    lines = [head]
+    for step in steps:
+        values = []
+        for name in learners:
+            row = cell.get((name, step))
+            values.append(f"{row['mean']:.4f}" if row and row["mean"] == row["mean"] else "-")
+        lines.append(f"{step:>4}  " + "".join(f"{v:>{width + 2}}" for v in values))
+    if "baselines" in results:
+        for method, value in results["baselines"].items():
+            lines.append(f"batch {method} on all {results['objects']} objects: {value['auc']:.4f}")
+    return "\n".join(lines)
+
+
+def _run(args: argparse.Namespace) -> int:
+    results = run_experiment(
+        args.name,
+        preset=args.preset,
+        runs=args.runs,
+        seed=args.seed,
+        jobs=args.jobs,
+        scheduler=args.scheduler,
+        out=args.out,
+    )
+    runs = results["config"]["runs"]
+    print(f"{args.name} experiment, preset {args.preset}: {runs} runs, {results['dataset']}")
+    print("mean test ROC AUC (95% intervals in summary.csv):")
+    print(table(results))
+    print(f"wall time {results['timings']['total_s']:.1f} s with --jobs {args.jobs}")
+    for path in results["files"]:
+        print(f"wrote {path}", file=sys.stderr)
+    return 0
+
+
+def _plot(args: argparse.Namespace) -> int:
+    results = load_results(args.folder)
+    folder = args.folder if args.folder.is_dir() else args.folder.parent
+    for path in plot_results(results, folder):
+        print(f"wrote {path}")
+    return 0

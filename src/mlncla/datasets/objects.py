@@ -1,0 +1,121 @@
+"""Datasets of objects: a model, training and test evidence in per-object blocks, truth.
+
+Every ground atom's first argument is its object. Training evidence is split per object,
+so experiments can feed objects to a learner in any order. A folder holding a model
+(``.mln``), ``train.db``, ``test.db`` and ``test_truth.db`` with that shape loads with no
+code change.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+from mlncla.model.evidence import Database, GroundLiteral
+from mlncla.model.mln import MLN
+from mlncla.model.signature import Domain
+from mlncla.syntax import load_database, load_mln
+
+__all__ = ["ObjectDataset", "load_object_dataset"]
+
+
+def _by_object(database: Database) -> dict[str, Database]:
+    blocks: dict[str, list[GroundLiteral]] = {}
+    for literal in database.literals:
+        if not literal.args:
+            raise ValueError(f"{literal.predicate} has no object argument")
+        blocks.setdefault(literal.args[0], []).append(literal)
+    return {name: Database(tuple(lits), database.source) for name, lits in blocks.items()}
+
+
+@dataclass(frozen=True, eq=False)
+class ObjectDataset:
+    name: str
+    folder: Path
+    mln: MLN
+    query: str
+    train: Mapping[str, Database]  # per training object, in file order
+    test: Database
+    truth: Database
+
+    @property
+    def train_objects(self) -> tuple[str, ...]:
+        return tuple(self.train)
+
+    @property
+    def test_objects(self) -> tuple[str, ...]:
+        return tuple(dict.fromkeys(lit.args[0] for lit in self.test.literals))
+
+    def training(self, objects: Iterable[str], predicates: Iterable[str] | None = None) -> Database:
+        """The training atoms of ``objects`` (optionally only of ``predicates``), one database."""
+        keep = None if predicates is None else set(predicates)
+        literals = [
+            lit
+            for name in objects
+            for lit in self.train[name].literals
+            if keep is None or lit.predicate in keep
+        ]
+        return Database(tuple(literals))
+
+    def test_evidence(self, predicates: Iterable[str] | None = None) -> Database:
+        keep = None if predicates is None else set(predicates)
+        return Database(
+            tuple(lit for lit in self.test.literals if keep is None or lit.predicate in keep)
+        )
+
+    def true_atoms(self) -> frozenset[str]:
+        """``"Pred(A,B)"`` names of the true query atoms of the test objects."""
+        return frozenset(
+            f"{lit.predicate}({','.join(lit.args)})"
+            for lit in self.truth.literals
+            if lit.predicate == self.query and lit.truth == 1
+        )
+
+
+def load_object_dataset(
+    folder: str | Path,
+    *,
+    name: str | None = None,
+    model: str = "model.mln",
+    query: str,
+    train: str = "train.db",
+    test: str = "test.db",
+    truth: str = "test_truth.db",
+    drop_constants: Mapping[str, Sequence[str]] | None = None,
+) -> ObjectDataset:
+    """Load a dataset folder; ``drop_constants`` removes constants from declared domains
+    (and every atom that uses them)."""
+    folder = Path(folder)
+    mln = load_mln(folder / model)
+    dropped = {d: set(names) for d, names in (drop_constants or {}).items() if names}
+    train_db = load_database(folder / train)
+    if dropped:
+        sig = mln.signature
+        domains = tuple(
+            Domain(
+                d.name,
+                tuple(c for c in d.constants if c not in dropped.get(d.name, ())),
+                d.declared,
+                d.span,
+            )
+            for d in sig.domains
+        )
+        mln = MLN.from_templates(type(sig)(domains, sig.predicates), mln.templates)
+
+        def keep(literal: GroundLiteral) -> bool:
+            decl = mln.signature.predicate(literal.predicate)
+            return not any(
+                c in dropped.get(d, ()) for c, d in zip(literal.args, decl.domains, strict=True)
+            )
+
+        train_db = Database(tuple(filter(keep, train_db.literals)), train_db.source)
+    return ObjectDataset(
+        name=name or folder.name,
+        folder=folder,
+        mln=mln,
+        query=query,
+        train=_by_object(train_db),
+        test=load_database(folder / test),
+        truth=load_database(folder / truth),
+    )

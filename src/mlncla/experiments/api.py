@@ -1,0 +1,139 @@
+"""Running an experiment end to end: presets, parallel runs, summaries, files, figures."""
+
+from __future__ import annotations
+
+import platform
+import time
+from dataclasses import asdict, replace
+from pathlib import Path
+from typing import Any
+
+from mlncla.experiments.common import dataset, summarise
+from mlncla.experiments.constants import ConstantsConfig, batch_baselines, constants_run
+from mlncla.experiments.formulas import FormulasConfig, formulas_run
+from mlncla.experiments.plots import plot_results
+from mlncla.experiments.results import write_results
+from mlncla.experiments.runner import run_all
+from mlncla.version import __version__
+
+__all__ = ["EXPERIMENTS", "PRESETS", "run_experiment"]
+
+EXPERIMENTS = ("constants", "formulas", "marginals")
+PRESETS: dict[str, dict[str, dict[str, Any]]] = {
+    "constants": {
+        "paper": {"runs": 300, "seen_baseline_runs": 30},
+        "quick": {"runs": 20, "seen_baseline_runs": 5},
+        "smoke": {"runs": 2, "seen_baseline_runs": 1},
+    },
+    "marginals": {
+        "paper": {"runs": 300, "seen_baseline_runs": 0},
+        "quick": {"runs": 20, "seen_baseline_runs": 0},
+        "smoke": {"runs": 2, "seen_baseline_runs": 0},
+    },
+    "formulas": {
+        "paper": {"runs": 5},
+        "quick": {"runs": 5},
+        "smoke": {"runs": 1},
+    },
+}
+
+
+def run_experiment(
+    name: str,
+    *,
+    preset: str = "quick",
+    runs: int | None = None,
+    seed: int = 0,
+    jobs: int = 1,
+    scheduler: object | None = None,
+    out: Path | None = None,
+    plot: bool = True,
+    progress: bool | None = None,
+) -> dict[str, Any]:
+    """Run one of the paper's experiments; returns (and, with ``out``, writes) the results.
+
+    Raises
+    ------
+    ValueError
+        Unknown experiment or preset.
+    """
+    if name not in EXPERIMENTS:
+        raise ValueError(f"unknown experiment {name!r} (valid: {', '.join(EXPERIMENTS)})")
+    if preset not in PRESETS[name]:
+        raise ValueError(f"unknown preset {preset!r} (valid: {', '.join(PRESETS[name])})")
+    options = dict(PRESETS[name][preset], seed=seed)
+    if runs is not None:
+        options["runs"] = runs
+    started = time.perf_counter()
+    config: ConstantsConfig | FormulasConfig
+    if name == "formulas":
+        config = FormulasConfig(**options)
+        outputs = run_all(
+            formulas_run,
+            config,
+            range(config.runs),
+            jobs=jobs,
+            scheduler=scheduler,
+            progress=progress,
+            description=name,
+        )
+    else:
+        config = ConstantsConfig(**options)
+        outputs = run_all(
+            constants_run,
+            config,
+            range(config.runs),
+            jobs=jobs,
+            scheduler=scheduler,
+            progress=progress,
+            description=name,
+        )
+    runs_time = time.perf_counter() - started
+    rows = [row for output in outputs for row in output["rows"]]
+    pairs = [row for output in outputs for row in output["pairs"]]
+    data = dataset(config.affordances)
+    results: dict[str, Any] = {
+        "experiment": name,
+        "preset": preset,
+        "config": asdict(config),
+        "seed": seed,
+        "mlncla": __version__,
+        "python": platform.python_version(),
+        "dataset": data.name + " (reconstruction of Zhu et al. 2014; see its README)",
+        "objects": len(data.train_objects),
+        "jobs": jobs,
+        "scheduler": None if scheduler is None else str(scheduler),
+        "orders": [output["order"] for output in outputs],
+        "runs": rows,
+        "summary": summarise(
+            rows,
+            ["learner", "step", "objects_seen"] if name != "formulas" else ["learner", "step"],
+            "auc",
+        ),
+        "pairs": pairs,
+        "pair_summary": summarise(pairs, ["learner", "step", "pair"], "probability")
+        if pairs
+        else [],
+        "true_pairs": sorted(
+            f"{o}-{a}"
+            for o, a in getattr(config, "pairs", ())
+            if f"{data.query}({o},{a})" in data.true_atoms()
+        ),
+    }
+    if name != "formulas":
+        results["baselines"] = batch_baselines(config.affordances)
+    results["timings"] = {
+        "runs_s": runs_time,
+        "total_s": time.perf_counter() - started,
+        "mean_learn_step_s": summarise(rows, ["learner"], "learn_time"),
+    }
+    if out is not None:
+        written = write_results(out, results)
+        if plot:
+            written += plot_results(results, out)
+        results["files"] = [str(p) for p in written]
+    return results
+
+
+def with_runs(config: ConstantsConfig, runs: int) -> ConstantsConfig:
+    return replace(config, runs=runs)

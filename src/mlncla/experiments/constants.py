@@ -1,0 +1,134 @@
+"""The "learning new constants" experiment (paper, Fig. 3a) and the marginals (Fig. 4).
+
+Each run shuffles the training objects, feeds them to the cumulative learner in steps of
+``batch_size`` (8 steps of 5 for the 40 objects), and after every step queries the query
+predicate for all test objects given all test evidence: ROC AUC over every test (object,
+affordance) pair, and the probability of a few chosen pairs. Baselines: batch learning
+(discriminative and generative) on all training objects, and -- to show what incremental
+learning saves -- batch learning retrained on the objects seen so far at each step.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from mlncla.experiments.common import dataset, score, timed
+from mlncla.inference import infer
+from mlncla.knowledge import CumulativeLearner, LearnerConfig
+from mlncla.learning import learn_weights
+
+__all__ = ["DEFAULT_PAIRS", "ConstantsConfig", "batch_baselines", "constants_run"]
+
+# Nine test (object, affordance) pairs for Fig. 4, Camel-Grasp among them.
+DEFAULT_PAIRS: tuple[tuple[str, str], ...] = (
+    ("Camel", "Grasp"),
+    ("Camel", "Ride"),
+    ("Banjo", "Play"),
+    ("Pencil", "WriteWith"),
+    ("Kayak", "Row"),
+    ("Bowl", "PourFrom"),
+    ("Monitor", "Watch"),
+    ("Bench", "SitOn"),
+    ("Hammer", "Lift"),
+)
+STRATEGIES = ("naive", "conservative", "balanced", "bayes")
+
+
+@dataclass(frozen=True, kw_only=True)
+class ConstantsConfig:
+    runs: int = 20
+    batch_size: int = 5
+    strategies: tuple[str, ...] = STRATEGIES
+    seen_baseline_runs: int = 20  # runs that also retrain batch learners on what was seen
+    pairs: tuple[tuple[str, str], ...] = DEFAULT_PAIRS
+    affordances: int = 15
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if self.runs < 1 or self.batch_size < 1 or self.seen_baseline_runs < 0:
+            raise ValueError("runs and batch_size must be positive, seen_baseline_runs >= 0")
+
+
+def _batch(method: str, objects: list[str], affordances: int) -> tuple[float, float]:
+    data = dataset(affordances)
+    query = [data.query] if method == "discriminative" else []
+    learned, seconds = timed(
+        lambda: learn_weights(
+            data.mln,
+            [data.training(objects)],
+            method=method,
+            query=query,
+            add_units=method == "generative",
+        )
+    )
+    result = infer(learned.mln, [data.test], query=[data.query])
+    return score(result, data.true_atoms()), seconds
+
+
+def batch_baselines(affordances: int = 15) -> dict[str, dict[str, float]]:
+    """Discriminative and generative batch learning on all training objects."""
+    data = dataset(affordances)
+    out = {}
+    for method in ("discriminative", "generative"):
+        auc, seconds = _batch(method, list(data.train_objects), affordances)
+        out[method] = {"auc": auc, "learn_time": seconds}
+    return out
+
+
+def constants_run(config: ConstantsConfig, run: int) -> dict[str, Any]:
+    """One run: a shuffled order of the training objects, every strategy on it."""
+    data = dataset(config.affordances)
+    rng = np.random.default_rng([config.seed, run])
+    order = [str(o) for o in rng.permutation(np.array(data.train_objects, dtype=object))]
+    steps = [order[i : i + config.batch_size] for i in range(0, len(order), config.batch_size)]
+    truth = data.true_atoms()
+    pair_names = [f"{data.query}({o},{a})" for o, a in config.pairs]
+    rows: list[dict[str, Any]] = []
+    pairs: list[dict[str, Any]] = []
+    for strategy in config.strategies:
+        learner = CumulativeLearner.from_mln(
+            data.mln, LearnerConfig(strategy=strategy, query=(data.query,))
+        )
+        for k, objects in enumerate(steps, start=1):
+            _, learn_time = timed(lambda: learner.learn(evidence=data.training(objects)))  # noqa: B023
+            result = learner.query(data.test)
+            marginals = result.marginals()
+            rows.append(
+                {
+                    "run": run,
+                    "learner": f"CL-{strategy}",
+                    "step": k,
+                    "objects_seen": min(k * config.batch_size, len(order)),
+                    "auc": score(result, truth),
+                    "learn_time": learn_time,
+                }
+            )
+            for (obj, affordance), name in zip(config.pairs, pair_names, strict=True):
+                pairs.append(
+                    {
+                        "run": run,
+                        "learner": f"CL-{strategy}",
+                        "step": k,
+                        "pair": f"{obj}-{affordance}",
+                        "probability": marginals.get(name, float("nan")),
+                    }
+                )
+    if run < config.seen_baseline_runs:
+        for k in range(1, len(steps) + 1):
+            seen = order[: k * config.batch_size]
+            for method in ("discriminative", "generative"):
+                auc, seconds = _batch(method, seen, config.affordances)
+                rows.append(
+                    {
+                        "run": run,
+                        "learner": f"batch-{method}-seen",
+                        "step": k,
+                        "objects_seen": len(seen),
+                        "auc": auc,
+                        "learn_time": seconds,
+                    }
+                )
+    return {"run": run, "order": order, "rows": rows, "pairs": pairs}

@@ -1,0 +1,64 @@
+"""Independent runs in parallel: joblib processes (``jobs``) or a Dask cluster (``scheduler``).
+
+Both paths call the same run function with the same (config, run index) arguments, so
+the results are identical for the same seed whatever executes them. A progress bar over
+runs goes to stderr when it is a terminal.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable, Sequence
+from typing import Any, TypeVar
+
+from joblib import Parallel, delayed, parallel_config
+from tqdm import tqdm
+
+__all__ = ["run_all"]
+
+C = TypeVar("C")
+
+
+def run_all(
+    function: Callable[[C, int], dict[str, Any]],
+    config: C,
+    runs: Sequence[int],
+    *,
+    jobs: int = 1,
+    scheduler: object | None = None,
+    progress: bool | None = None,
+    description: str = "runs",
+) -> list[dict[str, Any]]:
+    """``[function(config, run) for run in runs]``, in parallel, in order.
+
+    ``scheduler`` is a Dask scheduler address (``"tcp://host:8786"``) or a
+    ``distributed.Client``; without it ``jobs`` local processes are used (1: in-process).
+    """
+    show = sys.stderr.isatty() if progress is None else progress
+    tasks = (delayed(function)(config, run) for run in runs)
+    bar = tqdm(total=len(runs), desc=description, disable=not show, file=sys.stderr)
+    results: list[dict[str, Any]] = []
+    try:
+        if scheduler is not None:
+            from distributed import Client
+
+            client = scheduler if isinstance(scheduler, Client) else Client(scheduler)
+            try:
+                with parallel_config(backend="dask"):
+                    for result in Parallel(return_as="generator")(tasks):
+                        results.append(result)
+                        bar.update()
+            finally:
+                if client is not scheduler:
+                    client.close()
+        elif jobs == 1:
+            for run in runs:
+                results.append(function(config, run))
+                bar.update()
+        else:
+            for result in Parallel(n_jobs=jobs, return_as="generator")(tasks):
+                results.append(result)
+                bar.update()
+    finally:
+        bar.close()
+    return results
