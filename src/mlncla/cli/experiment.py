@@ -45,8 +45,12 @@ def table(results: dict[str, Any]) -> str:
     learners = list(dict.fromkeys(r["learner"] for r in summary))
     steps = sorted({r["step"] for r in summary})
     cell = {(r["learner"], r["step"]): r for r in summary}
-    width = max(12, *(len(name) for name in learners))
-    head = "step  " + "".join(f"{name:>{width + 2}}" for name in learners)
+    shown = [
+        name.replace("discriminative", "disc").replace("generative", "gen").replace("-seen", "*")
+        for name in learners
+    ]
+    width = max(8, *(len(name) for name in shown))
+    head = "step  " + "".join(f"{name:>{width + 2}}" for name in shown)
     lines = [head]
     for step in steps:
         values = []
@@ -54,6 +58,8 @@ def table(results: dict[str, Any]) -> str:
             row = cell.get((name, step))
             values.append(f"{row['mean']:.4f}" if row and row["mean"] == row["mean"] else "-")
         lines.append(f"{step:>4}  " + "".join(f"{v:>{width + 2}}" for v in values))
+    if any(name.endswith("-seen") for name in learners):
+        lines.append("* batch learning retrained on the objects seen so far")
     if "baselines" in results:
         for method, value in results["baselines"].items():
             lines.append(f"batch {method} on all {results['objects']} objects: {value['auc']:.4f}")

@@ -21,7 +21,7 @@ __all__ = ["EXPERIMENTS", "PRESETS", "run_experiment"]
 EXPERIMENTS = ("constants", "formulas", "marginals")
 PRESETS: dict[str, dict[str, dict[str, Any]]] = {
     "constants": {
-        "paper": {"runs": 300, "seen_baseline_runs": 30},
+        "paper": {"runs": 300, "seen_baseline_runs": 20},
         "quick": {"runs": 20, "seen_baseline_runs": 5},
         "smoke": {"runs": 2, "seen_baseline_runs": 1},
     },

@@ -34,7 +34,7 @@ from mlncla.knowledge.report import FormulaChange, StepReport
 from mlncla.knowledge.strategies import STRATEGIES, Strategy, Triplet
 from mlncla.learning import learn_weights
 from mlncla.logic.analysis import predicates as formula_predicates
-from mlncla.logic.formula import Atom, Variable
+from mlncla.logic.formula import Atom, Formula, Variable
 from mlncla.model.evidence import Database, Evidence
 from mlncla.model.mln import MLN, FormulaTemplate
 from mlncla.syntax.printer import format_formula
@@ -267,6 +267,19 @@ def _keys_of(mln: MLN) -> list[FormulaKey]:
     return [(texts[f.template], f.binding) for f in mln.formulas]
 
 
+_TEXTS: dict[FormulaKey, str] = {}
+
+
+def _formula_text(key: FormulaKey, formula: Formula) -> str:
+    """Printed formula, memoised by key (reports print every formula of every step)."""
+    text = _TEXTS.get(key)
+    if text is None:
+        if len(_TEXTS) > 200_000:
+            _TEXTS.clear()
+        text = _TEXTS[key] = format_formula(formula)
+    return text
+
+
 def _changes(
     before: KnowledgeList,
     after: KnowledgeList,
@@ -289,7 +302,7 @@ def _changes(
             kept = decisions.get(key, "untrained" if previous is not None else "added")
             rows.append(
                 FormulaChange(
-                    formula=format_formula(formula.formula),
+                    formula=_formula_text(key, formula.formula),
                     category=category.index,
                     weight_before=None if previous is None else previous.weight,
                     count_before=None if previous is None else previous.count,

@@ -157,7 +157,7 @@ class ConditionalLikelihood:
         scores, log_z = self._probabilities(w)
         p = np.exp(scores - log_z[self.component_of_row])
         value = float(scores[self.observed_rows].sum() - log_z.sum())
-        return value, self.observed_counts - self.counts.T @ p
+        return value, self.observed_counts - self._transposed @ p
 
     def hessian_vector(self, w: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]:
         scores, log_z = self._probabilities(w)
@@ -165,7 +165,7 @@ class ConditionalLikelihood:
         a = self.counts @ v
         mean = self.aggregate @ (p * a)
         return -np.asarray(
-            self.counts.T @ (p * (a - mean[self.component_of_row])), dtype=np.float64
+            self._transposed @ (p * (a - mean[self.component_of_row])), dtype=np.float64
         )
 
     def hessian_diagonal(self, w: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -179,6 +179,13 @@ class ConditionalLikelihood:
         per_group = np.bincount(groups, weighted, minlength=len(group_column))
         first = np.bincount(group_column, per_group * per_group, minlength=self.n_formulas)
         return np.asarray(first - second, dtype=np.float64)
+
+    @property
+    def _transposed(self) -> csr_matrix:
+        cached = self.__dict__.get("_transposed_cache")
+        if cached is None:
+            cached = self.__dict__["_transposed_cache"] = self.counts.T.tocsr()
+        return cached
 
     @property
     def _layout(

@@ -127,7 +127,7 @@ class MLN:
         A formula already present (same template and ``+`` constants) keeps its weight; a
         new combination starts at its template's weight.
         """
-        previous = {(f.template, f.binding): i for i, f in enumerate(self._formulas)}
+        previous: dict[tuple[int, tuple[tuple[str, str], ...]], int] | None = None
         by_template: list[list[int]] = [[] for _ in self._templates]
         for i, f in enumerate(self._formulas):
             by_template[f.template].append(i)
@@ -144,10 +144,12 @@ class MLN:
                 # Nothing new to expand (the usual case: evidence adds objects, not
                 # affordances): keep the formulas and their weights as they are.
                 members = by_template[index]
-                formulas.extend(self._formulas[i] for i in members)
-                weights.extend(self._weights[members].tolist())
-                hard.extend(self._hard[members].tolist())
+                formulas.extend(self._formulas[members[0] : members[-1] + 1])
+                weights.extend(self._weights[members[0] : members[-1] + 1].tolist())
+                hard.extend(self._hard[members[0] : members[-1] + 1].tolist())
                 continue
+            if previous is None:
+                previous = {(f.template, f.binding): i for i, f in enumerate(self._formulas)}
             for binding, formula in expand_template(template.formula, pools):
                 old = previous.get((index, binding))
                 formulas.append(MLNFormula(formula, index, binding))
