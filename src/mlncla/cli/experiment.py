@@ -28,6 +28,13 @@ def register(commands: Any) -> None:
         run.add_argument("--preset", choices=("paper", "quick", "smoke"), default="quick")
         run.add_argument("--runs", type=int, default=None, help="override the preset's runs")
         run.add_argument("--seed", type=int, default=0)
+        run.add_argument(
+            "--count-mode",
+            choices=("predicate", "literal"),
+            default="predicate",
+            help="evidence counts z: the paper's (atoms of the formula's predicates) or only "
+            "atoms matching a literal of the formula",
+        )
         run.add_argument("--jobs", type=int, default=1, help="parallel processes (joblib)")
         run.add_argument(
             "--scheduler", default=None, metavar="ADDRESS", help="run on a Dask cluster"
@@ -72,6 +79,7 @@ def _run(args: argparse.Namespace) -> int:
         preset=args.preset,
         runs=args.runs,
         seed=args.seed,
+        count_mode=args.count_mode,
         jobs=args.jobs,
         scheduler=args.scheduler,
         out=args.out,

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import platform
 import time
-from dataclasses import asdict, replace
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
@@ -44,6 +44,7 @@ def run_experiment(
     preset: str = "quick",
     runs: int | None = None,
     seed: int = 0,
+    count_mode: str = "predicate",
     jobs: int = 1,
     scheduler: object | None = None,
     out: Path | None = None,
@@ -61,7 +62,7 @@ def run_experiment(
         raise ValueError(f"unknown experiment {name!r} (valid: {', '.join(EXPERIMENTS)})")
     if preset not in PRESETS[name]:
         raise ValueError(f"unknown preset {preset!r} (valid: {', '.join(PRESETS[name])})")
-    options = dict(PRESETS[name][preset], seed=seed)
+    options = dict(PRESETS[name][preset], seed=seed, count_mode=count_mode)
     if runs is not None:
         options["runs"] = runs
     started = time.perf_counter()
@@ -120,6 +121,8 @@ def run_experiment(
             if f"{data.query}({o},{a})" in data.true_atoms()
         ),
     }
+    if pairs:
+        results["pair_volatility"] = summarise(_volatility(pairs), ["learner"], "volatility")
     if name != "formulas":
         results["baselines"] = batch_baselines(config.affordances)
     results["timings"] = {
@@ -135,5 +138,24 @@ def run_experiment(
     return results
 
 
-def with_runs(config: ConstantsConfig, runs: int) -> ConstantsConfig:
-    return replace(config, runs=runs)
+def _volatility(pairs: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Per run, learner and pair: the mean absolute change of the predicted probability
+    from one step to the next (how erratic a strategy's predictions are)."""
+    series: dict[tuple[Any, ...], list[tuple[int, float]]] = {}
+    for row in pairs:
+        key = (row["run"], row["learner"], row["pair"])
+        series.setdefault(key, []).append((row["step"], row["probability"]))
+    out = []
+    for (run, learner, pair), points in series.items():
+        values = [p for _, p in sorted(points)]
+        changes = [abs(b - a) for a, b in zip(values, values[1:], strict=False)]
+        if changes:
+            out.append(
+                {
+                    "run": run,
+                    "learner": learner,
+                    "pair": pair,
+                    "volatility": sum(changes) / len(changes),
+                }
+            )
+    return out

@@ -45,6 +45,7 @@ class ConstantsConfig:
     seen_baseline_runs: int = 20  # runs that also retrain batch learners on what was seen
     pairs: tuple[tuple[str, str], ...] = DEFAULT_PAIRS
     affordances: int = 15
+    count_mode: str = "predicate"  # evidence counts z: the paper's, or "literal"
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -90,7 +91,8 @@ def constants_run(config: ConstantsConfig, run: int) -> dict[str, Any]:
     pairs: list[dict[str, Any]] = []
     for strategy in config.strategies:
         learner = CumulativeLearner.from_mln(
-            data.mln, LearnerConfig(strategy=strategy, query=(data.query,))
+            data.mln,
+            LearnerConfig(strategy=strategy, query=(data.query,), count_mode=config.count_mode),
         )
         for k, objects in enumerate(steps, start=1):
             _, learn_time = timed(lambda: learner.learn(evidence=data.training(objects)))  # noqa: B023

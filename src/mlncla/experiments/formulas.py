@@ -32,6 +32,7 @@ class FormulasConfig:
     strategies: tuple[str, ...] = ("naive", "conservative", "balanced", "bayes")
     baselines: bool = True
     affordances: int = 15
+    count_mode: str = "predicate"
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -54,7 +55,8 @@ def formulas_run(config: FormulasConfig, run: int) -> dict[str, Any]:
     rows: list[dict[str, Any]] = []
     for strategy in config.strategies:
         learner = CumulativeLearner.from_mln(
-            start, LearnerConfig(strategy=strategy, query=(data.query,))
+            start,
+            LearnerConfig(strategy=strategy, query=(data.query,), count_mode=config.count_mode),
         )
         known: set[str] = {data.query}
         for k, t in enumerate(order, start=1):

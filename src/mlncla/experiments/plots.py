@@ -45,7 +45,9 @@ def plot_constants(results: dict[str, Any], folder: Path) -> list[Path]:
         x = [100 * r["objects_seen"] / total for r in rows]
         mean = [r["mean"] for r in rows]
         dashed = learner.startswith("batch")
-        label = learner.replace("batch-", "batch ").replace("-seen", " (objects seen so far)")
+        label = learner.replace("batch-", "batch ").replace(
+            "-seen", f" (objects seen so far, {rows[0]['n']} runs)"
+        )
         axes.plot(x, mean, "--" if dashed else "-o", color=COLOURS.get(learner), label=label, ms=4)
         axes.fill_between(
             x,
