@@ -5,6 +5,7 @@ from __future__ import annotations
 import platform
 import time
 from dataclasses import asdict
+from itertools import pairwise
 from pathlib import Path
 from typing import Any
 
@@ -148,7 +149,7 @@ def _volatility(pairs: list[dict[str, Any]]) -> list[dict[str, Any]]:
     out = []
     for (run, learner, pair), points in series.items():
         values = [p for _, p in sorted(points)]
-        changes = [abs(b - a) for a, b in zip(values, values[1:], strict=False)]
+        changes = [abs(b - a) for a, b in pairwise(values)]
         if changes:
             out.append(
                 {
