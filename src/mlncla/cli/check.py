@@ -7,6 +7,7 @@ import json
 from pathlib import Path
 from typing import Any
 
+from mlncla.cli.options import predicate_list
 from mlncla.model.evidence import Evidence, Truth
 from mlncla.model.mln import MLN
 from mlncla.syntax import format_formula, load_database, load_mln
@@ -148,7 +149,7 @@ def _text(summary: dict[str, Any]) -> str:
 def run(args: argparse.Namespace) -> int:
     mln = load_mln(args.model)
     databases = [load_database(path) for path in args.databases]
-    query = [name.strip() for name in args.query.split(",") if name.strip()]
+    query = predicate_list(args.query)
     evidence = Evidence.from_databases(mln.signature, databases, query=query)
     summary = summarise(args.model, mln, evidence, list(args.databases))
     if args.format == "json":

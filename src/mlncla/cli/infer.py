@@ -8,15 +8,12 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from mlncla.cli.options import predicate_list
 from mlncla.cli.progress import progress_bar
 from mlncla.inference import explain, infer
 from mlncla.syntax import load_evidence, load_mln
 
 __all__ = ["register"]
-
-
-def _predicates(text: str) -> list[str]:
-    return [name.strip() for name in text.split(",") if name.strip()]
 
 
 def register(commands: Any) -> None:
@@ -28,7 +25,7 @@ def register(commands: Any) -> None:
     )
     parser.add_argument("model", type=Path, metavar="MODEL.mln")
     parser.add_argument("-e", "--evidence", type=Path, action="append", default=[], metavar="EV.db")
-    parser.add_argument("-q", "--query", type=_predicates, required=True, metavar="PRED[,PRED]")
+    parser.add_argument("-q", "--query", type=predicate_list, required=True, metavar="PRED[,PRED]")
     parser.add_argument(
         "--method", default="auto", choices=("auto", "exact", "mcsat", "gibbs", "map")
     )

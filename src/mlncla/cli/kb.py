@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from mlncla.cli.options import predicate_list
 from mlncla.inference import explain
 from mlncla.knowledge import COUNT_MODES, STRATEGIES, LearnerConfig
 from mlncla.store import KnowledgeBase, knowledge_to_json
@@ -15,10 +16,6 @@ from mlncla.syntax import format_mln, load_database, load_mln
 from mlncla.syntax.printer import format_formula
 
 __all__ = ["register"]
-
-
-def _predicates(text: str) -> list[str]:
-    return [name.strip() for name in text.split(",") if name.strip()]
 
 
 def _threshold(text: str) -> float | None:
@@ -38,7 +35,7 @@ def register(commands: Any) -> None:
     init.add_argument("kb", type=Path, metavar="KB")
     init.add_argument("--mln", type=Path, required=True, metavar="MODEL.mln")
     init.add_argument("--strategy", default="balanced", choices=STRATEGIES.names())
-    init.add_argument("--query", type=_predicates, default=[], metavar="PRED[,PRED]")
+    init.add_argument("--query", type=predicate_list, default=[], metavar="PRED[,PRED]")
     init.add_argument("--count-mode", default="predicate", choices=COUNT_MODES)
     init.add_argument(
         "--structure-threshold",
@@ -59,7 +56,7 @@ def register(commands: Any) -> None:
     query = sub.add_parser("query", help="marginals of query predicates given evidence")
     query.add_argument("kb", type=Path, metavar="KB")
     query.add_argument("-e", "--evidence", type=Path, action="append", required=True)
-    query.add_argument("-q", "--query", type=_predicates, default=None, metavar="PRED[,PRED]")
+    query.add_argument("-q", "--query", type=predicate_list, default=None, metavar="PRED[,PRED]")
     query.add_argument("--explain", action="append", default=[], metavar="ATOM")
     query.add_argument("-o", "--output", type=Path, default=None)
     query.set_defaults(run=_query)

@@ -7,15 +7,12 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from mlncla.cli.options import predicate_list
 from mlncla.cli.progress import progress_bar
 from mlncla.learning import OPTIMIZERS, learn_weights
 from mlncla.syntax import format_mln, load_database, load_mln
 
 __all__ = ["register"]
-
-
-def _predicates(text: str) -> list[str]:
-    return [name.strip() for name in text.split(",") if name.strip()]
 
 
 def register(commands: Any) -> None:
@@ -34,7 +31,7 @@ def register(commands: Any) -> None:
     parser.add_argument(
         "--method", choices=("discriminative", "generative"), default="discriminative"
     )
-    parser.add_argument("-q", "--query", type=_predicates, default=[], metavar="PRED[,PRED]")
+    parser.add_argument("-q", "--query", type=predicate_list, default=[], metavar="PRED[,PRED]")
     parser.add_argument("--optimizer", choices=OPTIMIZERS.names(), default=None)
     parser.add_argument(
         "--prior-stdev",

@@ -68,28 +68,17 @@ def run_experiment(
         options["runs"] = runs
     started = time.perf_counter()
     config: ConstantsConfig | FormulasConfig
-    if name == "formulas":
-        config = FormulasConfig(**options)
-        outputs = run_all(
-            formulas_run,
-            config,
-            range(config.runs),
-            jobs=jobs,
-            scheduler=scheduler,
-            progress=progress,
-            description=name,
-        )
-    else:
-        config = ConstantsConfig(**options)
-        outputs = run_all(
-            constants_run,
-            config,
-            range(config.runs),
-            jobs=jobs,
-            scheduler=scheduler,
-            progress=progress,
-            description=name,
-        )
+    config = FormulasConfig(**options) if name == "formulas" else ConstantsConfig(**options)
+    function: Any = formulas_run if name == "formulas" else constants_run
+    outputs = run_all(
+        function,
+        config,
+        range(config.runs),
+        jobs=jobs,
+        scheduler=scheduler,
+        progress=progress,
+        description=name,
+    )
     runs_time = time.perf_counter() - started
     rows = [row for output in outputs for row in output["rows"]]
     pairs = [row for output in outputs for row in output["pairs"]]
