@@ -5,6 +5,7 @@ The public API; each name lives in the layer that owns it (see DESIGN.md, sectio
 
 from mlncla.errors import MlnclaError, SourceSpan
 from mlncla.model import MLN, Database, Evidence, Signature
+from mlncla.structure import learn_structure
 from mlncla.syntax import (
     format_database,
     format_mln,
@@ -26,6 +27,7 @@ __all__ = [
     "__version__",
     "format_database",
     "format_mln",
+    "learn_structure",
     "load_database",
     "load_evidence",
     "load_mln",

@@ -14,7 +14,7 @@ __all__ = ["build_parser", "main"]
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from mlncla.cli import check, experiment, infer, kb, learn
+    from mlncla.cli import check, experiment, infer, kb, learn, learn_structure
 
     parser = argparse.ArgumentParser(
         prog="mlncla",
@@ -25,6 +25,7 @@ def build_parser() -> argparse.ArgumentParser:
     check.register(commands)
     infer.register(commands)
     learn.register(commands)
+    learn_structure.register(commands)
     kb.register(commands)
     experiment.register(commands)
     return parser

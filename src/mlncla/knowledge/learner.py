@@ -240,7 +240,7 @@ def _structure_step(
 ) -> tuple[KnowledgeList, dict[FormulaKey, Triplet], tuple[str, ...]]:
     """Merge the touched categories' MLNs, learn structure on the new evidence, and bring
     the learned clauses (new categories if need be) and weights back."""
-    from mlncla.structure import learn_structure  # type: ignore[attr-defined, import-not-found, unused-ignore]
+    from mlncla.structure import learn_structure
 
     full, _ = knowledge.to_mln(touched)
     signature = working_signature(knowledge.signature, full)

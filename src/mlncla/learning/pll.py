@@ -107,7 +107,7 @@ def flip_deltas(
 
     Returns ``(atom, formula, delta)`` triples (one per atom and formula whose flip changes
     the formula's count) and a mask of the atoms pinned by hard formulas. Structure search
-    uses it to ground *only* a candidate clause and append its column to an existing Delta.
+    builds its Delta with it, and checks its own candidate columns against it.
 
     Raises
     ------

@@ -1,0 +1,155 @@
+"""``mlncla learn-structure MODEL.mln -t TRAIN.db``: add clauses by beam search (Kok &
+Domingos 2005, Alchemy's ``learnstruct``) and write the learned, Alchemy-readable .mln."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+from tqdm import tqdm
+
+from mlncla.cli.options import predicate_list
+from mlncla.structure import StructureResult, learn_structure
+from mlncla.syntax import format_mln, load_database, load_mln
+
+__all__ = ["register"]
+
+
+def register(commands: Any) -> None:
+    parser = commands.add_parser(
+        "learn-structure",
+        help="learn clauses and their weights from training databases",
+        description="Add clauses to MODEL.mln (or to its unit clauses, if it has no "
+        "formulas) by Kok & Domingos' beam search, as Alchemy's learnstruct: candidates "
+        "grow, shrink or flip one literal at a time and are scored by the weighted "
+        "pseudo-log-likelihood minus a penalty per literal. Writes the learned MLN, one "
+        "weighted formula per line with '+' templates expanded, which Alchemy reads.",
+    )
+    parser.add_argument("model", type=Path, metavar="MODEL.mln")
+    parser.add_argument(
+        "-t", "--train", type=Path, action="append", required=True, metavar="TRAIN.db"
+    )
+    parser.add_argument("-o", "--output", type=Path, default=None, metavar="OUT.mln")
+    parser.add_argument("--beam-size", type=int, default=5, metavar="N", help="(default 5)")
+    parser.add_argument(
+        "--penalty", type=float, default=0.01, metavar="P", help="per literal (default 0.01)"
+    )
+    parser.add_argument(
+        "--max-vars", type=int, default=6, metavar="N", help="per clause (default 6)"
+    )
+    parser.add_argument(
+        "--max-literals", type=int, default=6, metavar="N", help="per clause (default 6)"
+    )
+    parser.add_argument(
+        "--min-weight",
+        type=float,
+        default=0.01,
+        metavar="W",
+        help="drop clauses with a smaller |weight| (default 0.01)",
+    )
+    parser.add_argument(
+        "--max-clauses",
+        type=int,
+        default=None,
+        metavar="N",
+        help="stop after N clauses (default: when no clause improves the score)",
+    )
+    parser.add_argument(
+        "--predicates",
+        type=predicate_list,
+        default=None,
+        metavar="PRED[,PRED]",
+        help="build clauses from these predicates only (default: all)",
+    )
+    parser.add_argument(
+        "-q",
+        "--query",
+        type=predicate_list,
+        default=None,
+        metavar="PRED[,PRED]",
+        help="score the pseudo-likelihood of these predicates only (Alchemy's -ne)",
+    )
+    parser.add_argument(
+        "--no-constants",
+        action="store_true",
+        help="never put constants of declared domains into clauses",
+    )
+    parser.add_argument(
+        "--multiple-databases",
+        action="store_true",
+        help="each -t file is its own world (no shared constants)",
+    )
+    parser.set_defaults(run=run)
+
+
+@contextmanager
+def _bar(total: int | None) -> Iterator[Callable[[int, float], None]]:
+    bar: tqdm | None = None  # type: ignore[type-arg]
+    enabled = sys.stderr.isatty()
+
+    def update(clauses: int, score: float) -> None:
+        nonlocal bar
+        if not enabled:
+            return
+        if bar is None:
+            bar = tqdm(total=total, desc="structure search", file=sys.stderr, leave=False)
+            bar.unit = " clauses"
+        bar.n = clauses
+        bar.set_postfix_str(f"score {score:.5g}")
+
+    try:
+        yield update
+    finally:
+        if bar is not None:
+            bar.close()
+
+
+def run(args: argparse.Namespace) -> int:
+    mln = load_mln(args.model)
+    databases = [load_database(path) for path in args.train]
+    with _bar(args.max_clauses) as bar:
+        result = learn_structure(
+            mln,
+            databases,
+            predicates=args.predicates,
+            query=args.query,
+            beam_size=args.beam_size,
+            penalty=args.penalty,
+            max_variables=args.max_vars,
+            max_literals=args.max_literals,
+            min_weight=args.min_weight,
+            max_clauses=args.max_clauses,
+            constants=not args.no_constants,
+            separate_databases=args.multiple_databases,
+            progress=bar,
+        )
+    text = format_mln(result.mln, expand=True)
+    if args.output is not None:
+        args.output.write_text(text)
+    else:
+        sys.stdout.write(text)
+    sys.stderr.write(summary(result))
+    return 0
+
+
+def summary(result: StructureResult) -> str:
+    """What the search did and the clauses it kept, best first, as text."""
+    added = len(result.clauses)
+    lines = [
+        f"structure search: {added} clause{'s' if added != 1 else ''} added in "
+        f"{result.iterations} beam searches ({result.candidates:,} candidates screened, "
+        f"{result.evaluations:,} re-scored, {result.groundings:,} clause families grounded), "
+        f"score {result.initial_score:.6g} -> {result.score:.6g}, {result.wall_time:.2f} s"
+    ]
+    if result.clauses:
+        width = max(len("weight"), *(len(f"{c.weight:.3f}") for c in result.clauses))
+        lines.append(f"  {'gain':>8}  {'weight':>{width}}  clause")
+        for clause in sorted(result.clauses, key=lambda c: -c.gain):
+            lines.append(f"  {clause.gain:8.4f}  {clause.weight:{width}.3f}  {clause.formula}")
+    if result.pruned:
+        lines.append(f"pruned {len(result.pruned)}: {'; '.join(result.pruned)}")
+    return "\n".join(lines) + "\n"

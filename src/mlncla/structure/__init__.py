@@ -1,0 +1,12 @@
+"""Structure layer: clause refinement, WPLL scoring, beam search (Kok & Domingos 2005)."""
+
+from mlncla.structure.learn import LearnedClause, StructureResult, learn_structure
+from mlncla.structure.options import StructureError, StructureOptions
+
+__all__ = [
+    "LearnedClause",
+    "StructureError",
+    "StructureOptions",
+    "StructureResult",
+    "learn_structure",
+]

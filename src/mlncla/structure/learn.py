@@ -1,0 +1,387 @@
+"""``learn_structure``: add clauses to an MLN by Kok & Domingos' (2005) beam search.
+
+::
+
+    MLN <- the given MLN + unit clauses of the scored predicates; learn its weights
+    repeat (at most max_clauses times)
+        best <- beam search from the MLN's clauses and the unit clauses (structure.search)
+        stop if best is empty, else add its first clause with its re-learned weights
+    prune: remove each added clause whose removal does not lower the score
+    re-learn every weight; drop added clauses with |weight| < min_weight
+
+    score = WPLL(w) - |w|^2 / (2 sigma^2) - penalty * (literals of the added clauses)
+
+with Alchemy's pseudo-log-likelihood (each predicate's atoms weighted equally) and prior.
+Every candidate is scored by appending its Delta column to the weight learner's count
+matrix (``structure.columns``, ``structure.scoring``): the MLN is grounded once, each
+candidate clause once, and a clause is added with the weights its score was computed
+with (its own and its neighbours', re-learned; the others warm).
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from mlncla.learning.data import training_worlds
+from mlncla.learning.learn import add_unit_clauses
+from mlncla.logic import analysis
+from mlncla.model.evidence import Database
+from mlncla.model.mln import MLN, FormulaTemplate, MLNFormula
+from mlncla.model.signature import Signature
+from mlncla.model.typing import undeclared_predicate
+from mlncla.structure.candidates import Language, unit_clauses
+from mlncla.structure.clauses import Clause, ClauseLiteral, ClauseTerm, Slot, Var
+from mlncla.structure.columns import ColumnCache
+from mlncla.structure.options import StructureError, StructureOptions
+from mlncla.structure.scoring import PllState
+from mlncla.structure.search import BeamSearch
+
+__all__ = ["LearnedClause", "StructureResult", "learn_structure"]
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True, slots=True)
+class LearnedClause:
+    """A clause the search added: its text, length, score gain when added, final weight."""
+
+    formula: str
+    literals: int
+    gain: float
+    weight: float
+
+
+@dataclass(frozen=True, eq=False)
+class StructureResult:
+    """The learned MLN (the given formulas, the unit clauses, then the added clauses, all
+    with learned weights) and what the search did."""
+
+    mln: MLN
+    clauses: tuple[LearnedClause, ...]  # added and kept, in the order they were added
+    pruned: tuple[str, ...]  # added, then removed by pruning
+    initial_score: float
+    score: float
+    trace: tuple[float, ...]  # the score initially and after every change
+    iterations: int  # beam searches run
+    candidates: int  # candidate clauses screened (with repetitions across searches)
+    evaluations: int  # candidates re-scored with their neighbours' weights
+    groundings: int  # clause families grounded
+    options: StructureOptions
+    wall_time: float
+
+
+@dataclass(frozen=True, slots=True)
+class _Added:
+    clause: Clause
+    gain: float
+
+
+def learn_structure(
+    mln: MLN,
+    databases: Sequence[Database],
+    *,
+    predicates: Sequence[str] | None = None,
+    query: Sequence[str] | None = None,
+    beam_size: int = 5,
+    penalty: float = 0.01,
+    max_variables: int = 6,
+    max_literals: int = 6,
+    min_weight: float = 0.01,
+    max_clauses: int | None = None,
+    max_iterations: int = 10,
+    best_unchanged_limit: int = 2,
+    estimated_best: int = 10,
+    max_candidates: int = 50_000,
+    max_groundings: int = 2_000_000,
+    constants: bool = True,
+    max_domain_constants: int = 100,
+    constant_units: bool = True,
+    prior_stdev: float = 100.0,
+    pll_weighting: str = "predicate",
+    prune: bool = True,
+    separate_databases: bool = False,
+    progress: Callable[[int, float], None] | None = None,
+) -> StructureResult:
+    """Learn clauses (and all weights) of ``mln`` from fully observed training databases.
+
+    Parameters
+    ----------
+    predicates
+        Restrict the search to these predicates: candidate clauses use only them
+        (default: every predicate).
+    query
+        The predicates whose atoms the pseudo-likelihood scores (Alchemy's ``-ne``, the
+        non-evidence predicates; default: ``predicates``); they get unit clauses.
+        Formulas that mention none of them keep their weights.
+    beam_size, penalty, max_variables, max_literals, min_weight, max_clauses, ...
+        See :class:`~mlncla.structure.options.StructureOptions` (Alchemy's defaults).
+    separate_databases
+        Treat each database as its own world (Alchemy's ``-multipleDatabases``).
+    progress
+        Called as ``progress(clauses_added, score)`` after every clause added.
+
+    Raises
+    ------
+    StructureError
+        Bad options, or no predicate to learn.
+    UndeclaredPredicateError
+        A name in ``predicates`` is not declared.
+    EvidenceError
+        The training data is not fully observed.
+
+    Examples
+    --------
+    >>> from mlncla.syntax import parse_database, parse_mln
+    >>> people = {"Anna": (1, 1), "Bob": (1, 1), "Chris": (1, 1), "Dan": (1, 0),
+    ...           "Eve": (0, 0), "Fay": (0, 1), "Gus": (0, 0), "Hal": (0, 0)}
+    >>> text = "".join(f"{'' if s else '!'}Smokes({p})\\n{'' if c else '!'}Cancer({p})\\n"
+    ...                for p, (s, c) in people.items())
+    >>> mln = parse_mln("Smokes(person)\\nCancer(person)")
+    >>> result = learn_structure(mln, [parse_database(text)])
+    >>> [(c.formula, round(c.weight, 2)) for c in result.clauses]
+    [('!Smokes(p) v Cancer(p)', 2.19)]
+    """
+    started = time.perf_counter()
+    options = StructureOptions(
+        beam_size=beam_size,
+        penalty=penalty,
+        max_variables=max_variables,
+        max_literals=max_literals,
+        min_weight=min_weight,
+        max_clauses=max_clauses,
+        max_iterations=max_iterations,
+        best_unchanged_limit=best_unchanged_limit,
+        estimated_best=estimated_best,
+        max_candidates=max_candidates,
+        max_groundings=max_groundings,
+        constants=constants,
+        max_domain_constants=max_domain_constants,
+        constant_units=constant_units,
+        prior_stdev=prior_stdev,
+        pll_weighting=pll_weighting,
+        prune=prune,
+    )
+    setup = _setup(mln, databases, predicates, query, options, separate_databases)
+    state, search, seeds = setup.state, setup.search, list(setup.seeds)
+    signature, n_base = setup.language.signature, len(setup.expanded)
+    initial_score = score = state.value
+    trace = [score]
+    added: list[_Added] = []
+    iterations = 0
+    while options.max_clauses is None or len(added) < options.max_clauses:
+        iterations += 1
+        best = search.best_clauses(state, seeds)
+        if not best:
+            break
+        chosen = best[0]
+        state = state.add(*search.cache.column(chosen.column), chosen.change)
+        added.append(_Added(chosen.clause, chosen.gain))
+        search.exclude(chosen.clause)
+        seeds.append(chosen.clause)
+        score += chosen.gain
+        trace.append(score)
+        log.info(
+            "added %s (gain %.4g, weight %.4g)",
+            chosen.clause.format(signature),
+            chosen.gain,
+            chosen.weight,
+        )
+        if progress is not None:
+            progress(len(added), score)
+
+    pruned: list[str] = []
+    if options.prune:
+        state = _prune(state, added, n_base, options, pruned, trace, signature)
+    # The search re-learned weights locally; the result has every weight re-learned.
+    fitted = state.fit()
+    trace.append(trace[-1] + fitted.value - state.value)
+    state = fitted
+    small = [i for i, w in enumerate(state.weights[n_base:]) if abs(w) < options.min_weight]
+    for i in reversed(small):
+        change = state.relearn_without(n_base + i)
+        state = state.remove(n_base + i, change)
+        trace.append(trace[-1] + change.gain + options.penalty * len(added[i].clause))
+        pruned.append(added[i].clause.format(signature))
+        del added[i]
+    score = trace[-1]
+
+    expanded = setup.expanded
+    learned = _assemble(expanded, [a.clause for a in added], state.weights, signature)
+    return StructureResult(
+        mln=learned,
+        clauses=tuple(
+            LearnedClause(a.clause.format(signature), len(a.clause), a.gain, float(w))
+            for a, w in zip(added, state.weights[n_base:], strict=True)
+        ),
+        pruned=tuple(pruned),
+        initial_score=initial_score,
+        score=score,
+        trace=tuple(trace),
+        iterations=iterations,
+        candidates=search.screened,
+        evaluations=search.evaluated,
+        groundings=search.cache.grounded,
+        options=options,
+        wall_time=time.perf_counter() - started,
+    )
+
+
+@dataclass(frozen=True, eq=False)
+class _Setup:
+    expanded: MLN  # the MLN with its unit clauses, against the worlds' signature
+    state: PllState  # its weights learned
+    language: Language
+    search: BeamSearch
+    seeds: tuple[Clause, ...]
+
+
+def _setup(
+    mln: MLN,
+    databases: Sequence[Database],
+    predicates: Sequence[str] | None,
+    query: Sequence[str] | None,
+    options: StructureOptions,
+    separate: bool,
+) -> _Setup:
+    searched = _modelled(mln, predicates)
+    scored = searched if query is None else _modelled(mln, query)
+    outside = [name for name in scored if name not in searched]
+    if outside:
+        raise StructureError(
+            f"query predicate '{outside[0]}' is not among the predicates searched "
+            f"({', '.join(searched)})",
+            hint="add it to predicates=[...], or leave predicates unset",
+        )
+    constant_domains = frozenset(
+        d.name
+        for d in mln.signature.domains
+        if options.constants and d.declared and 0 < len(d) <= options.max_domain_constants
+    )
+    base, covered = mln, set[str]()
+    if options.constant_units:
+        base, covered = _add_constant_units(mln, scored, constant_domains)
+    # A predicate's constant units sum to its plain unit clause: only one of the two.
+    base = add_unit_clauses(base, [name for name in scored if name not in covered])
+    worlds = training_worlds(base, databases, separate=separate)
+    expanded = base.with_signature(worlds[0].signature)
+    wanted = set(scored)
+    mentions = np.array(
+        [bool(wanted & set(analysis.predicates(t.formula))) for t in expanded.templates], dtype=bool
+    )
+    # Formulas without a scored predicate have empty Delta columns: they keep their weights.
+    free = ~expanded.hard & mentions[[f.template for f in expanded.formulas]]
+    state, layout = PllState.from_worlds(
+        expanded,
+        worlds,
+        scored,
+        free=free,
+        weighting=options.pll_weighting,
+        stdev=options.prior_stdev,
+    )
+    language = Language(
+        signature=worlds[0].signature,
+        predicates=searched,
+        max_variables=options.max_variables,
+        max_literals=options.max_literals,
+        constant_domains=constant_domains,
+    )
+    known = {c.canonical() for f in expanded.formulas if (c := Clause.from_formula(f.formula))}
+    search = BeamSearch(language, ColumnCache(worlds, layout), options, known, scored=wanted)
+    mln_clauses = [
+        c.canonical()
+        for t in expanded.templates
+        if (c := Clause.from_formula(t.formula)) is not None
+        and all(lit.predicate in set(searched) for lit in c.literals)
+    ]
+    seeds = tuple(dict.fromkeys([*mln_clauses, *unit_clauses(language)]))
+    return _Setup(expanded, state.fit(), language, search, seeds)
+
+
+def _prune(
+    state: PllState,
+    added: list[_Added],
+    n_base: int,
+    options: StructureOptions,
+    pruned: list[str],
+    trace: list[float],
+    signature: Signature,
+) -> PllState:
+    """Remove, in order, each added clause whose removal does not lower the score."""
+    position = 0
+    while position < len(added):
+        clause = added[position].clause
+        change = state.relearn_without(n_base + position)
+        net = change.gain + options.penalty * len(clause)
+        if net >= 0:
+            state = state.remove(n_base + position, change)
+            trace.append(trace[-1] + net)
+            pruned.append(clause.format(signature))
+            del added[position]
+        else:
+            position += 1
+    return state
+
+
+def _modelled(mln: MLN, predicates: Sequence[str] | None) -> tuple[str, ...]:
+    if predicates is None:
+        names = tuple(p.name for p in mln.signature.predicates)
+    else:
+        names = tuple(dict.fromkeys(predicates))
+        for name in names:
+            if not mln.signature.has_predicate(name):
+                raise undeclared_predicate(name, mln.signature, None)
+    if not names:
+        raise StructureError(
+            "structure learning needs at least one predicate",
+            hint="declare predicates in the model, or pass predicates=['Pred', ...]",
+        )
+    return names
+
+
+def _add_constant_units(
+    mln: MLN, predicates: Sequence[str], domains: frozenset[str]
+) -> tuple[MLN, set[str]]:
+    """``P(x, +c)``: a unit clause per constant of each argument whose constants may
+    appear in clauses (predicates whose arguments all have such domains are skipped);
+    also returns the predicates that have one."""
+    existing = {
+        c.canonical() for t in mln.templates if (c := Clause.from_formula(t.formula)) is not None
+    }
+    templates = list(mln.templates)
+    covered = set()
+    for name in predicates:
+        decl = mln.signature.predicate(name)
+        slots = [d in domains for d in decl.domains]
+        if not any(slots) or all(slots):
+            continue
+        covered.add(name)
+        args: tuple[ClauseTerm, ...] = tuple(
+            Slot(i) if slot else Var(i) for i, slot in enumerate(slots)
+        )
+        unit = Clause((ClauseLiteral(True, name, args),)).canonical()
+        if unit in existing:
+            continue
+        formula, variable_domains = unit.to_formula(mln.signature)
+        templates.append(FormulaTemplate(formula, None, False, variable_domains))
+    grown = MLN(mln.signature, templates, mln.formulas, mln.weights, mln.hard)
+    return grown.with_signature(mln.signature), covered
+
+
+def _assemble(
+    expanded: MLN, clauses: Sequence[Clause], weights: np.ndarray, signature: Signature
+) -> MLN:
+    templates = list(expanded.templates)
+    formulas = list(expanded.formulas)
+    for clause in clauses:
+        formula, variable_domains = clause.to_formula(signature)
+        formulas.append(MLNFormula(formula, len(templates)))
+        templates.append(FormulaTemplate(formula, 0.0, False, variable_domains))
+    hard = np.concatenate((expanded.hard, np.zeros(len(clauses), dtype=bool)))
+    return MLN(expanded.signature, templates, formulas, np.zeros(len(formulas)), hard).with_weights(
+        weights
+    )
