@@ -3,7 +3,7 @@ from __future__ import annotations
 import math
 
 import pytest
-from hypothesis import given
+from hypothesis import example, given
 from hypothesis import strategies as st
 
 from mlncla.knowledge import STRATEGIES, Triplet
@@ -44,6 +44,7 @@ def test_balanced_ignores_a_side_without_evidence() -> None:
 
 
 @given(w1=weights, z1=counts, w2=weights, z2=counts)
+@example(w1=0.0, z1=0.0, w2=1.5, z2=5e-324)  # a subnormal count once left the interval
 def test_balanced_laws(w1: float, z1: float, w2: float, z2: float) -> None:
     kept, _ = merge("balanced", (w1, z1), (w2, z2))
     assert kept.count == z1 + z2

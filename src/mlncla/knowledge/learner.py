@@ -29,7 +29,12 @@ from mlncla.errors import MlnclaError
 from mlncla.inference import InferenceResult, infer
 from mlncla.knowledge.counts import COUNT_MODES, evidence_counts
 from mlncla.knowledge.elements import StepElements, step_elements, working_signature
-from mlncla.knowledge.knowledge_list import FormulaKey, KnowledgeList, merge_triplets
+from mlncla.knowledge.knowledge_list import (
+    FormulaKey,
+    KnowledgeList,
+    merge_triplets,
+    template_text,
+)
 from mlncla.knowledge.report import FormulaChange, StepReport
 from mlncla.knowledge.strategies import STRATEGIES, Strategy, Triplet
 from mlncla.learning import learn_weights
@@ -244,13 +249,13 @@ def _structure_step(
 
     full, _ = knowledge.to_mln(touched)
     signature = working_signature(knowledge.signature, full)
-    mln, keys = knowledge.to_mln(touched, signature=signature)
+    mln, _ = knowledge.to_mln(touched, signature=signature)
     predicates = sorted({p for i in touched for p in knowledge.category(i).predicates()})
     result = learn_structure(mln, databases, predicates=predicates)
     learned = result.mln
     new_templates = list(learned.templates[len(mln.templates) :])
     grown = knowledge.with_templates(new_templates, strategy) if new_templates else knowledge
-    learned_keys = keys + [key for key in _keys_of(learned)[len(keys) :]]
+    learned_keys = _keys_of(learned)
     counts = evidence_counts(learned, databases, config.count_mode)
     trained = {
         key: Triplet(float(w), float(z))
@@ -261,8 +266,6 @@ def _structure_step(
 
 
 def _keys_of(mln: MLN) -> list[FormulaKey]:
-    from mlncla.knowledge.knowledge_list import template_text
-
     texts = [template_text(t) for t in mln.templates]
     return [(texts[f.template], f.binding) for f in mln.formulas]
 

@@ -92,7 +92,10 @@ class Balanced:
         total = old.count + new.count
         if old.count == 0 and new.count == 0:
             return Triplet((old.weight + new.weight) / 2, 0.0), "blend"
-        weight = (old.count * old.weight + new.count * new.weight) / total
+        # (z1 w1 + z2 w2) / (z1 + z2), written as a convex combination so that it stays
+        # between w1 and w2 even for tiny (subnormal) counts.
+        share = new.count / total
+        weight = new.weight if share == 1.0 else old.weight + share * (new.weight - old.weight)
         return Triplet(weight, total), "blend"
 
 
