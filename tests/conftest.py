@@ -2,9 +2,20 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import os
+
 import pytest
+from hypothesis import HealthCheck, settings
 
 from mlncla.datasets import dataset_path
+
+# CI replays the same examples every time (a landing must not depend on luck); local runs
+# keep exploring new ones. Neither has a per-example deadline: CI machines may be loaded.
+settings.register_profile(
+    "ci", derandomize=True, deadline=None, suppress_health_check=[HealthCheck.too_slow]
+)
+settings.register_profile("dev", deadline=None)
+settings.load_profile("ci" if os.environ.get("CI") else "dev")
 
 GOLDEN = Path(__file__).parent / "golden" / "conformance"
 SHARED = Path(__file__).resolve().parents[2] / "shared"
