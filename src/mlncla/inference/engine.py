@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mlncla.errors import HardConstraintError, InferenceError
-from mlncla.grounding import GroundingOptions, find_components, ground
+from mlncla.grounding import GroundingOptions, GroundNetwork, find_components, ground
 from mlncla.inference.algorithms import ALGORITHMS, LocalSolution, SamplerOptions
 from mlncla.inference.exact import solve_exact
 from mlncla.inference.result import Diagnostics, InferenceResult
@@ -24,6 +24,7 @@ from mlncla.inference.subnetwork import LocalNetwork, select_components
 from mlncla.model.evidence import Database, Evidence
 from mlncla.model.mln import MLN
 from mlncla.model.typing import undeclared_predicate
+from mlncla.syntax.printer import format_formula
 
 __all__ = ["InferenceOptions", "infer"]
 
@@ -222,18 +223,12 @@ def infer(
 
 
 def _infeasible(
-    network: object, local: LocalNetwork, feasible: NDArray[np.bool_]
+    network: GroundNetwork, local: LocalNetwork, feasible: NDArray[np.bool_]
 ) -> HardConstraintError:
-    from mlncla.syntax.printer import format_formula
-
-    assert hasattr(network, "mln")
     bad = np.flatnonzero(~feasible)
     factors = local.factors[np.isin(local.factor_component, bad) & local.factor_hard]
-    formulas = sorted({int(network.factor_formula[f]) for f in factors})  # type: ignore[attr-defined]
-    shown = ", ".join(
-        f"'{format_formula(network.mln.formulas[i].formula)}'"
-        for i in formulas[:3]  # type: ignore[attr-defined]
-    )
+    formulas = sorted({int(network.factor_formula[f]) for f in factors})
+    shown = ", ".join(f"'{format_formula(network.mln.formulas[i].formula)}'" for i in formulas[:3])
     return HardConstraintError(
         f"the hard formulas cannot all be true given the evidence ({shown})",
         hint="check the hard formulas and exactly-one blocks against the evidence",

@@ -170,13 +170,13 @@ def step_elements(
     )
 
 
-def working_signature(signature: Signature, mln: MLN) -> Signature:
+def working_signature(signature: Signature, templates: Sequence[FormulaTemplate]) -> Signature:
     """The signature to train or query with: every domain keeps its constants if it is
     declared or a '+' template ranges over it; other (open) domains keep only constants
     that formulas mention, so each database brings its own objects and nothing else."""
     keep_all = {d.name for d in signature.domains if d.declared}
     mentioned: dict[str, set[str]] = {}
-    for template in mln.templates:
+    for template in templates:
         domains = dict(template.variable_domains)
         keep_all.update(domains[v] for v in template.plus_variables)
         for constant in formula_constants(template.formula):

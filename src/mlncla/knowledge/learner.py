@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -203,8 +203,7 @@ def _train_category(
     strategy: Strategy,
 ) -> tuple[str, dict[FormulaKey, Triplet]]:
     category = knowledge.category(index)
-    full, _ = knowledge.to_mln([index])
-    signature = working_signature(knowledge.signature, full)
+    signature = working_signature(knowledge.signature, category.templates)
     mln, keys = knowledge.to_mln([index], signature=signature)
     names = category.predicates()
     query = [q for q in config.query if q in names]
@@ -247,8 +246,8 @@ def _structure_step(
     the learned clauses (new categories if need be) and weights back."""
     from mlncla.structure import learn_structure
 
-    full, _ = knowledge.to_mln(touched)
-    signature = working_signature(knowledge.signature, full)
+    templates = [t for i in touched for t in knowledge.category(i).templates]
+    signature = working_signature(knowledge.signature, templates)
     mln, _ = knowledge.to_mln(touched, signature=signature)
     predicates = sorted({p for i in touched for p in knowledge.category(i).predicates()})
     result = learn_structure(mln, databases, predicates=predicates)
@@ -374,13 +373,10 @@ class CumulativeLearner:
         if not names:
             raise MlnclaError("no query predicates", hint="pass query=[...] or configure them")
         full = self.to_mln()
-        signature = working_signature(full.signature, full)
+        signature = working_signature(full.signature, full.templates)
         mln = full.with_signature(signature)
         if isinstance(evidence, Database):
             evidence = [evidence]
         if isinstance(evidence, Evidence):
             evidence = list(evidence.databases)
         return infer(mln, evidence, query=names, **options)  # type: ignore[arg-type]
-
-    def replace_config(self, **changes: object) -> CumulativeLearner:
-        return CumulativeLearner(self._knowledge, replace(self.config, **changes))  # type: ignore[arg-type]

@@ -26,7 +26,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
-from mlncla.errors import InputFileError, MlnclaError
+from mlncla.errors import MlnclaError
 from mlncla.knowledge.knowledge_list import KnowledgeList
 from mlncla.knowledge.learner import CumulativeLearner, LearnerConfig, learning_step
 from mlncla.model.evidence import Database
@@ -259,10 +259,3 @@ def _transaction(connection: sqlite3.Connection) -> Iterator[None]:
         connection.execute("ROLLBACK")
         raise
     connection.execute("COMMIT")
-
-
-def read_text(path: Path) -> str:
-    try:
-        return path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise InputFileError(f"cannot read {path}: {exc.strerror}") from None
