@@ -9,6 +9,7 @@ from mlncla.experiments import roc_auc
 from mlncla.knowledge import CumulativeLearner, LearnerConfig
 from mlncla.model import Database
 from mlncla.syntax import load_database, load_mln, parse_database, parse_mln
+from mlncla.syntax.printer import format_formula
 
 QUERY = ("HasAffordance",)
 
@@ -120,7 +121,8 @@ def test_new_affordance_constant_creates_new_formulas() -> None:
         "category": ["Toy"],
         "affordance": ["Juggle"],
     }
-    assert learner.knowledge.triplet_count() == 4  # {Animal, Toy} x {Ride, Juggle}
+    # {Animal, Toy} x {Ride, Juggle}, and the unit clause HasAffordance(a1, a2)
+    assert learner.knowledge.triplet_count() == 5
 
 
 def test_bad_steps_change_nothing(zhu2014: Path) -> None:
@@ -142,3 +144,76 @@ def test_query_grounds_only_the_query_objects(zhu2014: Path) -> None:
     result = learner.query(parse_database("IsA(Camel, Animal)\nHasWeight(Camel, W4)\n"))
     assert {name.split("(")[1].split(",")[0] for name in result.names()} == {"Camel"}
     assert len(result.atoms) == 15
+
+
+CHAIN = "kind = {Toy, Tool}\naction = {Throw}\nKind(object, kind)\nAff(object, action)\n"
+
+
+def test_a_step_without_query_atoms_does_not_retrain_the_category() -> None:
+    # The formulas experiment's case: 'Kind => Kind' joins the category of 'Kind => Aff'
+    # with a database of Kind atoms only; retraining that category against an all-false
+    # Aff would drag its weights negative.
+    mln = parse_mln(CHAIN + "Kind(o, +k) => Aff(o, +a)\n")
+    learner = CumulativeLearner.from_mln(mln, LearnerConfig(query=("Aff",)))
+    learner.learn(evidence=parse_database("Kind(B1, Toy)\nAff(B1, Throw)\n"))
+    before = {k: t for c in learner.knowledge.categories for k, t in c.triplets.items()}
+    assert before[("Kind(o, +k) => Aff(o, +a)", (("k", "Toy"), ("a", "Throw")))].weight > 0
+    report = learner.learn(
+        parse_mln(CHAIN + "Kind(o, +k1) => Kind(o, +k2)\n"),
+        parse_database("Kind(B2, Toy)\nKind(B3, Toy)\n"),
+    )
+    assert report.categories_touched == () and report.categories_untrained == (1,)
+    after = {k: t for c in learner.knowledge.categories for k, t in c.triplets.items()}
+    assert {k: after[k] for k in before} == before
+    assert all(f.kept in ("untrained", "added") for f in report.formulas)
+
+
+def test_stored_prior_is_the_default_and_carries_the_weights() -> None:
+    # One formula, stored weight 5, a step that says nothing about it (Q(A) is
+    # true whatever the formula's weight, because P(A) is false): the weight stays at
+    # the MAP of the prior centred on 5, i.e. 5; centred on 0 it falls to 0.
+    mln = parse_mln("t = {A}\nP(t)\nQ(t)\n5 P(x) => Q(x)\n")
+    step = parse_database("!P(A)\nQ(A)\n")
+    for prior_mean, expected in (("stored", 5.0), ("zero", 0.0)):
+        config = LearnerConfig(
+            query=("Q",),
+            strategy="naive",
+            prior_mean=prior_mean,
+            structure_threshold=None,
+            unit_clauses=False,
+        )
+        learner = CumulativeLearner.from_mln(mln, config)
+        learner.learn(evidence=step)
+        (category,) = learner.knowledge.categories
+        (triplet,) = category.triplets.values()
+        assert triplet.weight == pytest.approx(expected, abs=1e-5)
+    assert LearnerConfig().prior_mean == "stored"
+
+
+def test_unit_clauses_are_trained_per_category_and_stored(zhu2014: Path) -> None:
+    from mlncla.store.serialize import knowledge_from_json, knowledge_to_json
+
+    mln = load_mln(zhu2014 / "affordance.mln")
+    config = LearnerConfig(query=QUERY, unit_clauses=True)
+    learner = CumulativeLearner.from_mln(mln, config)
+    first, second = batches(zhu2014)[:2]
+    learner.learn(evidence=first)
+    learner.learn(evidence=second)
+    units = {
+        c.index: [
+            (k, t) for k, t in c.triplets.items() if k[1][:1] == (("#category", str(c.index)),)
+        ]
+        for c in learner.knowledge.categories
+    }
+    assert all(len(found) == 1 for found in units.values())
+    for [(key, triplet)] in units.values():
+        assert key[0] == "HasAffordance(a1, a2)" and triplet.count > 0
+    # The query MLN holds one unit clause per category, each with its own weight.
+    full = learner.to_mln()
+    unit_weights = [
+        w
+        for f, w in zip(full.formulas, full.weights, strict=True)
+        if format_formula(f.formula) == "HasAffordance(a1, a2)"
+    ]
+    assert sorted(unit_weights) == sorted(t.weight for [(_, t)] in units.values())
+    assert knowledge_from_json(knowledge_to_json(learner.knowledge)) == learner.knowledge

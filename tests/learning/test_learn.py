@@ -110,14 +110,74 @@ def test_options_fixed_hard_warm_start_and_table() -> None:
     np.testing.assert_allclose(cold.mln.weights, warm.mln.weights, atol=1e-5)
 
 
-def test_prior_centred_on_initial_weights_pulls_towards_them() -> None:
+def test_prior_centred_on_input_weights_by_default() -> None:
     mln = parse_mln(MODEL).with_weights([3.0, 3.0, 0.0])
     db = parse_database(DB)
-    zero = learn_weights(mln, [db], method="discriminative", query=["Q"], prior_stdev=0.5)
-    initial = learn_weights(
-        mln, [db], method="discriminative", query=["Q"], prior_stdev=0.5, prior_mean="initial"
+    zero = learn_weights(
+        mln, [db], method="discriminative", query=["Q"], prior_stdev=0.5, prior_mean="zero"
     )
-    assert np.all(initial.mln.weights[:2] > zero.mln.weights[:2])
+    default = learn_weights(mln, [db], method="discriminative", query=["Q"], prior_stdev=0.5)
+    explicit = learn_weights(
+        mln, [db], method="discriminative", query=["Q"], prior_stdev=0.5, prior_mean="input"
+    )
+    assert np.all(default.mln.weights[:2] > zero.mln.weights[:2])
+    np.testing.assert_array_equal(default.mln.weights, explicit.mln.weights)
+
+
+ONE_ATOM = "t = {A}\nP(t)\nQ(t)\n5 P(x) => Q(x)\n"
+
+
+@pytest.mark.parametrize(("prior_mean", "centre"), [("input", 5.0), ("zero", 0.0)])
+def test_uninformative_step_keeps_the_prior_mean(prior_mean: str, centre: float) -> None:
+    # P(A) is false: the formula holds in every world, its count carries no information,
+    # so the MAP is the prior's mean (Alchemy: the .mln's weight).
+    result = learn_weights(
+        parse_mln(ONE_ATOM),
+        [parse_database("!P(A)\nQ(A)\n")],
+        query=["Q"],
+        prior_mean=prior_mean,
+        gradient_tolerance=1e-10,
+    )
+    assert result.mln.weights[0] == pytest.approx(centre, abs=1e-8)
+
+
+@pytest.mark.parametrize(("prior_mean", "centre"), [("input", 5.0), ("zero", 0.0)])
+def test_one_atom_step_reaches_the_closed_form_map(prior_mean: str, centre: float) -> None:
+    # One component, one query atom Q(A) observed false with P(A) true: the penalised CLL
+    # is log(1 - sigmoid(w)) - (w - mu)^2 / (2 * 2^2), whose maximum solves
+    # sigmoid(w) + (w - mu) / 4 = 0.
+    from scipy.optimize import brentq
+    from scipy.special import expit
+
+    expected = brentq(lambda w: expit(w) + (w - centre) / 4.0, -20.0, 20.0, xtol=1e-14)
+    result = learn_weights(
+        parse_mln(ONE_ATOM),
+        [parse_database("P(A)\n!Q(A)\n")],
+        query=["Q"],
+        prior_mean=prior_mean,
+        gradient_tolerance=1e-10,
+    )
+    assert result.mln.weights[0] == pytest.approx(expected, abs=1e-6)
+
+
+def test_a_predicate_without_atoms_is_open_in_learning() -> None:
+    # R has no atom at all in the data: it is unknown, not all false, so 'R(x) => Q(x)'
+    # keeps its weight and takes no part; '!R(x) => Q(x)' would otherwise look always
+    # true and soak up Q's base rate.
+    mln = parse_mln("t = {A, B, C}\nP(t)\nQ(t)\nR(t)\n0 P(x) => Q(x)\n1.5 !R(x) => Q(x)\n")
+    db = parse_database("P(A)\nQ(A)\nP(B)\nQ(B)\n")
+    result = learn_weights(mln, [db], query=["Q"])
+    alone = learn_weights(
+        parse_mln("t = {A, B, C}\nP(t)\nQ(t)\n0 P(x) => Q(x)\n"), [db], query=["Q"]
+    )
+    assert result.mln.weights[1] == 1.5
+    assert result.mln.weights[0] == pytest.approx(alone.mln.weights[0], abs=1e-6)
+
+
+def test_a_query_predicate_without_atoms_is_an_error() -> None:
+    mln = parse_mln("t = {A}\nP(t)\nQ(t)\n0 P(x) => Q(x)\n")
+    with pytest.raises(EvidenceError, match="no atom of the query predicate"):
+        learn_weights(mln, [parse_database("P(A)\n")], query=["Q"])
 
 
 def test_separate_databases_share_the_formula_list() -> None:
@@ -151,6 +211,6 @@ def test_errors_are_clear() -> None:
     with pytest.raises(UnknownNameError, match="did you mean 'pscg'"):
         learn_weights(mln, [db], query=["Q"], optimizer="pcsg")
     with pytest.raises(EvidenceError, match="fully observed"):
-        learn_weights(mln, [parse_database("?P(A)\n")], query=["Q"])
+        learn_weights(mln, [parse_database("?P(A)\nQ(A, X)\n")], query=["Q"])
     with pytest.raises(MlnclaError, match="did you mean 'Q'"):
         learn_weights(mln, [db], query=["Qq"])

@@ -35,6 +35,30 @@ def register(commands: Any) -> None:
             help="evidence counts z: the paper's (atoms of the formula's predicates) or only "
             "atoms matching a literal of the formula",
         )
+        run.add_argument(
+            "--prior-mean",
+            choices=("stored", "zero"),
+            default="stored",
+            help="centre each step's training prior on the stored weights (as Alchemy) or on 0",
+        )
+        run.add_argument(
+            "--zero-prior-comparison",
+            action="store_true",
+            help="also run the paper's strategies with the prior centred on 0 (rows *-mean0)",
+        )
+        run.add_argument(
+            "--unit-clauses",
+            action=argparse.BooleanOptionalAction,
+            default=True,
+            help="train a unit clause per query predicate in each category (default: on)",
+        )
+        run.add_argument(
+            "--metric",
+            choices=("pooled", "mauc"),
+            default="pooled",
+            help="pooled ROC AUC over all test pairs (the paper's) or the mean per-affordance AUC",
+        )
+        run.add_argument("--affordances", type=int, choices=(15, 14), default=15)
         run.add_argument("--jobs", type=int, default=1, help="parallel processes (joblib)")
         run.add_argument(
             "--scheduler", default=None, metavar="ADDRESS", help="run on a Dask cluster"
@@ -53,7 +77,10 @@ def table(results: dict[str, Any]) -> str:
     steps = sorted({r["step"] for r in summary})
     cell = {(r["learner"], r["step"]): r for r in summary}
     shown = [
-        name.replace("discriminative", "disc").replace("generative", "gen").replace("-seen", "*")
+        name.replace("discriminative", "disc")
+        .replace("generative", "gen")
+        .replace("-seen", "*")
+        .replace("conservative", "cons")
         for name in learners
     ]
     width = max(8, *(len(name) for name in shown))
@@ -80,6 +107,11 @@ def _run(args: argparse.Namespace) -> int:
         runs=args.runs,
         seed=args.seed,
         count_mode=args.count_mode,
+        prior_mean=args.prior_mean,
+        unit_clauses=args.unit_clauses,
+        zero_prior=args.zero_prior_comparison,
+        metric=args.metric,
+        affordances=args.affordances,
         jobs=args.jobs,
         scheduler=args.scheduler,
         out=args.out,

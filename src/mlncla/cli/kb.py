@@ -10,7 +10,7 @@ from typing import Any
 
 from mlncla.cli.options import predicate_list
 from mlncla.inference import explain
-from mlncla.knowledge import COUNT_MODES, STRATEGIES, LearnerConfig
+from mlncla.knowledge import COUNT_MODES, PRIOR_MEANS, STRATEGIES, LearnerConfig
 from mlncla.store import KnowledgeBase, knowledge_to_json
 from mlncla.syntax import format_mln, load_database, load_mln
 from mlncla.syntax.printer import format_formula
@@ -43,6 +43,27 @@ def register(commands: Any) -> None:
         default=1.0,
         metavar="F|none",
         help="structure-learn when this fraction of a step's elements is known (default 1.0)",
+    )
+    init.add_argument(
+        "--prior-mean",
+        default="stored",
+        choices=PRIOR_MEANS,
+        help="centre each formula's training prior on its stored weight (default, as Alchemy's "
+        "learnwts on a category written out with its weights) or on zero",
+    )
+    init.add_argument(
+        "--prior-stdev",
+        type=float,
+        default=None,
+        metavar="S",
+        help="training prior stdev (default 2 discriminative, 100 generative)",
+    )
+    init.add_argument(
+        "--unit-clauses",
+        action=argparse.BooleanOptionalAction,
+        default=True,
+        help="train a unit clause per query predicate in each category (default: on, as "
+        "Alchemy's learnwts; measured better in the constants experiment, docs/results.md)",
     )
     init.set_defaults(run=_init)
 
@@ -89,12 +110,15 @@ def _init(args: argparse.Namespace) -> int:
         query=tuple(args.query),
         count_mode=args.count_mode,
         structure_threshold=args.structure_threshold,
+        prior_mean=args.prior_mean,
+        prior_stdev=args.prior_stdev,
+        unit_clauses=args.unit_clauses,
     )
     with KnowledgeBase.create(args.kb, mln, config) as kb:
         knowledge = kb.knowledge()
         print(
             f"created {args.kb}: {len(knowledge.categories)} categories, "
-            f"{knowledge.triplet_count():,} formulas, strategy {config.strategy}"
+            f"{knowledge.triplet_count():,} formulas; {config.describe()}"
         )
     return 0
 
@@ -163,7 +187,8 @@ def _show(args: argparse.Namespace) -> int:
     if args.format == "json":
         print(json.dumps(knowledge_to_json(knowledge), indent=2))
         return 0
-    print(f"knowledge base {args.kb} at step {step} (strategy {config.strategy})")
+    print(f"knowledge base {args.kb} at step {step}")
+    print(f"learning: {config.describe()}")
     print(f"predicates ({len(knowledge.signature.predicates)}):")
     for p in knowledge.signature.predicates:
         print(f"  {p.name}({', '.join(p.domains)})")

@@ -9,7 +9,7 @@ from typing import Any
 
 from mlncla.cli.options import predicate_list
 from mlncla.cli.progress import progress_bar
-from mlncla.learning import OPTIMIZERS, learn_weights
+from mlncla.learning import OPTIMIZERS, PRIOR_MEANS, learn_weights
 from mlncla.syntax import format_mln, load_database, load_mln
 
 __all__ = ["register"]
@@ -39,7 +39,13 @@ def register(commands: Any) -> None:
         default=None,
         help="Gaussian prior stdev (default 2 discriminative, 100 generative)",
     )
-    parser.add_argument("--prior-mean", choices=("zero", "initial"), default="zero")
+    parser.add_argument(
+        "--prior-mean",
+        choices=PRIOR_MEANS,
+        default="input",
+        help="centre each formula's prior on its weight in MODEL.mln (default, as Alchemy's "
+        "learnwts; 0 for formulas written without a weight) or on zero",
+    )
     parser.add_argument("--max-iterations", type=int, default=1000)
     parser.add_argument(
         "--add-unit-clauses", action="store_true", help="add a unit clause per predicate"

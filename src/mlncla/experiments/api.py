@@ -20,6 +20,7 @@ from mlncla.version import __version__
 __all__ = ["EXPERIMENTS", "PRESETS", "run_experiment"]
 
 EXPERIMENTS = ("constants", "formulas", "marginals")
+PAPER_STRATEGIES = ("naive", "conservative", "balanced")
 PRESETS: dict[str, dict[str, dict[str, Any]]] = {
     "constants": {
         "paper": {"runs": 300, "seen_baseline_runs": 20},
@@ -46,6 +47,11 @@ def run_experiment(
     runs: int | None = None,
     seed: int = 0,
     count_mode: str = "predicate",
+    prior_mean: str = "stored",
+    unit_clauses: bool = True,
+    zero_prior: bool = False,
+    metric: str = "pooled",
+    affordances: int = 15,
     jobs: int = 1,
     scheduler: object | None = None,
     out: Path | None = None,
@@ -53,6 +59,12 @@ def run_experiment(
     progress: bool | None = None,
 ) -> dict[str, Any]:
     """Run one of the paper's experiments; returns (and, with ``out``, writes) the results.
+
+    ``prior_mean`` and ``unit_clauses`` configure the cumulative learners (see
+    :class:`~mlncla.knowledge.LearnerConfig`); ``zero_prior`` also runs the paper's three
+    strategies with the prior centred on 0, as rows ``CL-<strategy>-mean0``; ``metric`` is
+    ``pooled`` (one ROC AUC over all test pairs, the paper's) or ``mauc`` (the mean of the
+    per-affordance AUCs); ``affordances`` 15 (the label source) or 14 (Zhu et al.).
 
     Raises
     ------
@@ -63,7 +75,16 @@ def run_experiment(
         raise ValueError(f"unknown experiment {name!r} (valid: {', '.join(EXPERIMENTS)})")
     if preset not in PRESETS[name]:
         raise ValueError(f"unknown preset {preset!r} (valid: {', '.join(PRESETS[name])})")
-    options = dict(PRESETS[name][preset], seed=seed, count_mode=count_mode)
+    options = dict(
+        PRESETS[name][preset],
+        seed=seed,
+        count_mode=count_mode,
+        prior_mean=prior_mean,
+        unit_clauses=unit_clauses,
+        zero_prior_strategies=PAPER_STRATEGIES if zero_prior else (),
+        metric=metric,
+        affordances=affordances,
+    )
     if runs is not None:
         options["runs"] = runs
     started = time.perf_counter()
@@ -114,7 +135,7 @@ def run_experiment(
     if pairs:
         results["pair_volatility"] = summarise(_volatility(pairs), ["learner"], "volatility")
     if name != "formulas":
-        results["baselines"] = batch_baselines(config.affordances)
+        results["baselines"] = batch_baselines(config.affordances, config.metric)
     results["timings"] = {
         "runs_s": runs_time,
         "total_s": time.perf_counter() - started,

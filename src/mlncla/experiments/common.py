@@ -12,10 +12,24 @@ import numpy as np
 from scipy import stats
 
 from mlncla.datasets import ObjectDataset, load_zhu2014
-from mlncla.experiments.metrics import roc_auc
+from mlncla.experiments.metrics import mean_group_auc, roc_auc
 from mlncla.inference import InferenceResult
+from mlncla.knowledge import PRIOR_MEANS, LearnerConfig
 
-__all__ = ["dataset", "mean_interval", "score", "summarise", "timed"]
+__all__ = [
+    "METRICS",
+    "check_learning_options",
+    "dataset",
+    "learner_configs",
+    "mean_interval",
+    "score",
+    "summarise",
+    "timed",
+]
+
+# pooled: one ROC AUC over every test (object, affordance) pair (the paper's);
+# mauc: the mean of one AUC per affordance (Zhu et al. 2014's mAUC).
+METRICS = ("pooled", "mauc")
 
 T = TypeVar("T")
 
@@ -26,13 +40,46 @@ def dataset(affordances: int = 15) -> ObjectDataset:
     return load_zhu2014(affordances)
 
 
-def score(result: InferenceResult, truth: frozenset[str]) -> float:
-    """ROC AUC of the result's probabilities against the true atoms (NaN if undefined)."""
+def score(result: InferenceResult, truth: frozenset[str], metric: str = "pooled") -> float:
+    """ROC AUC of the result's probabilities against the true atoms (NaN if undefined):
+    ``pooled`` over all atoms, or ``mauc``, the mean over the atoms' last argument (the
+    affordance) of each one's AUC."""
     names = result.names()
     labels = [n in truth for n in names]
     if all(labels) or not any(labels):
         return float("nan")
+    if metric == "mauc":
+        groups = [n[n.rindex(",") + 1 : -1] if "," in n else "" for n in names]
+        return mean_group_auc(labels, result.probabilities, groups)
     return roc_auc(labels, result.probabilities)
+
+
+def check_learning_options(config: Any) -> None:
+    """Validate the cumulative-learning options an experiment config shares."""
+    if config.prior_mean not in PRIOR_MEANS:
+        raise ValueError(f"prior_mean must be one of {', '.join(PRIOR_MEANS)}")
+    if config.metric not in METRICS:
+        raise ValueError(f"metric must be one of {', '.join(METRICS)}, not {config.metric!r}")
+
+
+def learner_configs(config: Any, query: str) -> list[tuple[str, LearnerConfig]]:
+    """The cumulative learners an experiment runs: one per strategy, labelled
+    ``CL-<strategy>``, then the zero-prior comparisons, labelled ``CL-<strategy>-mean0``."""
+    chosen = [(f"CL-{s}", s, config.prior_mean) for s in config.strategies]
+    chosen += [(f"CL-{s}-mean0", s, "zero") for s in config.zero_prior_strategies]
+    return [
+        (
+            label,
+            LearnerConfig(
+                strategy=strategy,
+                query=(query,),
+                count_mode=config.count_mode,
+                prior_mean=prior_mean,
+                unit_clauses=config.unit_clauses,
+            ),
+        )
+        for label, strategy, prior_mean in chosen
+    ]
 
 
 def timed(function: Callable[[], T]) -> tuple[T, float]:

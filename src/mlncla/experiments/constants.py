@@ -15,9 +15,15 @@ from typing import Any
 
 import numpy as np
 
-from mlncla.experiments.common import dataset, score, timed
+from mlncla.experiments.common import (
+    check_learning_options,
+    dataset,
+    learner_configs,
+    score,
+    timed,
+)
 from mlncla.inference import infer
-from mlncla.knowledge import CumulativeLearner, LearnerConfig
+from mlncla.knowledge import CumulativeLearner
 from mlncla.learning import learn_weights
 
 __all__ = ["DEFAULT_PAIRS", "ConstantsConfig", "batch_baselines", "constants_run"]
@@ -46,14 +52,22 @@ class ConstantsConfig:
     pairs: tuple[tuple[str, str], ...] = DEFAULT_PAIRS
     affordances: int = 15
     count_mode: str = "predicate"  # evidence counts z: the paper's, or "literal"
+    prior_mean: str = "stored"  # the training prior's centre: as Alchemy, or "zero"
+    unit_clauses: bool = True
+    # also run these strategies with the prior centred on 0 (a labelled comparison row)
+    zero_prior_strategies: tuple[str, ...] = ()
+    metric: str = "pooled"
     seed: int = 0
 
     def __post_init__(self) -> None:
         if self.runs < 1 or self.batch_size < 1 or self.seen_baseline_runs < 0:
             raise ValueError("runs and batch_size must be positive, seen_baseline_runs >= 0")
+        check_learning_options(self)
 
 
-def _batch(method: str, objects: list[str], affordances: int) -> tuple[float, float]:
+def _batch(
+    method: str, objects: list[str], affordances: int, metric: str = "pooled"
+) -> tuple[float, float]:
     data = dataset(affordances)
     query = [data.query] if method == "discriminative" else []
     learned, seconds = timed(
@@ -66,15 +80,15 @@ def _batch(method: str, objects: list[str], affordances: int) -> tuple[float, fl
         )
     )
     result = infer(learned.mln, [data.test], query=[data.query])
-    return score(result, data.true_atoms()), seconds
+    return score(result, data.true_atoms(), metric), seconds
 
 
-def batch_baselines(affordances: int = 15) -> dict[str, dict[str, float]]:
+def batch_baselines(affordances: int = 15, metric: str = "pooled") -> dict[str, dict[str, float]]:
     """Discriminative and generative batch learning on all training objects."""
     data = dataset(affordances)
     out = {}
     for method in ("discriminative", "generative"):
-        auc, seconds = _batch(method, list(data.train_objects), affordances)
+        auc, seconds = _batch(method, list(data.train_objects), affordances, metric)
         out[method] = {"auc": auc, "learn_time": seconds}
     return out
 
@@ -89,11 +103,8 @@ def constants_run(config: ConstantsConfig, run: int) -> dict[str, Any]:
     pair_names = [f"{data.query}({o},{a})" for o, a in config.pairs]
     rows: list[dict[str, Any]] = []
     pairs: list[dict[str, Any]] = []
-    for strategy in config.strategies:
-        learner = CumulativeLearner.from_mln(
-            data.mln,
-            LearnerConfig(strategy=strategy, query=(data.query,), count_mode=config.count_mode),
-        )
+    for label, learner_config in learner_configs(config, data.query):
+        learner = CumulativeLearner.from_mln(data.mln, learner_config)
         for k, objects in enumerate(steps, start=1):
             _, learn_time = timed(lambda: learner.learn(evidence=data.training(objects)))  # noqa: B023
             result = learner.query(data.test)
@@ -101,10 +112,10 @@ def constants_run(config: ConstantsConfig, run: int) -> dict[str, Any]:
             rows.append(
                 {
                     "run": run,
-                    "learner": f"CL-{strategy}",
+                    "learner": label,
                     "step": k,
                     "objects_seen": min(k * config.batch_size, len(order)),
-                    "auc": score(result, truth),
+                    "auc": score(result, truth, config.metric),
                     "learn_time": learn_time,
                 }
             )
@@ -112,7 +123,7 @@ def constants_run(config: ConstantsConfig, run: int) -> dict[str, Any]:
                 pairs.append(
                     {
                         "run": run,
-                        "learner": f"CL-{strategy}",
+                        "learner": label,
                         "step": k,
                         "pair": f"{obj}-{affordance}",
                         "probability": marginals.get(name, float("nan")),
@@ -122,7 +133,7 @@ def constants_run(config: ConstantsConfig, run: int) -> dict[str, Any]:
         for k in range(1, len(steps) + 1):
             seen = order[: k * config.batch_size]
             for method in ("discriminative", "generative"):
-                auc, seconds = _batch(method, seen, config.affordances)
+                auc, seconds = _batch(method, seen, config.affordances, config.metric)
                 rows.append(
                     {
                         "run": run,

@@ -15,9 +15,15 @@ from typing import Any
 
 import numpy as np
 
-from mlncla.experiments.common import dataset, score, timed
+from mlncla.experiments.common import (
+    check_learning_options,
+    dataset,
+    learner_configs,
+    score,
+    timed,
+)
 from mlncla.inference import infer
-from mlncla.knowledge import CumulativeLearner, LearnerConfig
+from mlncla.knowledge import CumulativeLearner
 from mlncla.learning import learn_weights
 from mlncla.logic.analysis import predicates
 from mlncla.model.mln import MLN
@@ -33,11 +39,16 @@ class FormulasConfig:
     baselines: bool = True
     affordances: int = 15
     count_mode: str = "predicate"
+    prior_mean: str = "stored"
+    unit_clauses: bool = True
+    zero_prior_strategies: tuple[str, ...] = ()
+    metric: str = "pooled"
     seed: int = 0
 
     def __post_init__(self) -> None:
         if self.runs < 1:
             raise ValueError("runs must be positive")
+        check_learning_options(self)
 
 
 def _signature(base: Signature, names: set[str]) -> Signature:
@@ -53,11 +64,8 @@ def formulas_run(config: FormulasConfig, run: int) -> dict[str, Any]:
     full = data.mln.signature
     start = MLN.from_templates(_signature(full, {data.query}), [])
     rows: list[dict[str, Any]] = []
-    for strategy in config.strategies:
-        learner = CumulativeLearner.from_mln(
-            start,
-            LearnerConfig(strategy=strategy, query=(data.query,), count_mode=config.count_mode),
-        )
+    for label, learner_config in learner_configs(config, data.query):
+        learner = CumulativeLearner.from_mln(start, learner_config)
         known: set[str] = {data.query}
         for k, t in enumerate(order, start=1):
             names = set(predicates(templates[t].formula))
@@ -69,10 +77,10 @@ def formulas_run(config: FormulasConfig, run: int) -> dict[str, Any]:
             rows.append(
                 {
                     "run": run,
-                    "learner": f"CL-{strategy}",
+                    "learner": label,
                     "step": k,
                     "formula": t + 1,
-                    "auc": score(result, truth),
+                    "auc": score(result, truth, config.metric),
                     "learn_time": learn_time,
                 }
             )
@@ -102,7 +110,7 @@ def formulas_run(config: FormulasConfig, run: int) -> dict[str, Any]:
                         "learner": f"batch-{method}",
                         "step": k,
                         "formula": t + 1,
-                        "auc": score(result, truth),
+                        "auc": score(result, truth, config.metric),
                         "learn_time": seconds,
                     }
                 )

@@ -8,12 +8,18 @@ from mlncla.knowledge.knowledge_list import (
     domain_set,
     template_text,
 )
-from mlncla.knowledge.learner import CumulativeLearner, LearnerConfig, learning_step
+from mlncla.knowledge.learner import (
+    PRIOR_MEANS,
+    CumulativeLearner,
+    LearnerConfig,
+    learning_step,
+)
 from mlncla.knowledge.report import FormulaChange, StepReport
 from mlncla.knowledge.strategies import STRATEGIES, Strategy, Triplet
 
 __all__ = [
     "COUNT_MODES",
+    "PRIOR_MEANS",
     "STRATEGIES",
     "CumulativeLearner",
     "FormulaChange",

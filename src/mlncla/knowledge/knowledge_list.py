@@ -12,6 +12,11 @@ A formula is identified by its *key*: the canonical text of its template and the
 constants it was expanded with, so a template re-expanded over grown domains keeps the
 triplets of its old formulas and adds ones for the new combinations (weight: the
 template's, count 0).
+
+A category may also hold *unit clauses* ``P(a1, ..., an)`` of its query predicates, the
+ones Alchemy's ``learnwts`` adds to every MLN it trains: each category trains its own, so
+their key names the category (``("P(a1, a2)", (("#category", "3"),))``) and the same unit
+clause can have a weight in several categories; the whole Knowledge List's MLN holds each.
 """
 
 from __future__ import annotations
@@ -23,13 +28,40 @@ import numpy as np
 
 from mlncla.knowledge.strategies import Kept, Strategy, Triplet
 from mlncla.logic.analysis import atoms
+from mlncla.logic.formula import Atom, Variable
 from mlncla.model.mln import MLN, FormulaTemplate
 from mlncla.model.signature import Signature
 from mlncla.syntax.printer import format_formula
 
-__all__ = ["FormulaKey", "KnowledgeCategory", "KnowledgeList", "domain_set", "template_text"]
+__all__ = [
+    "FormulaKey",
+    "KnowledgeCategory",
+    "KnowledgeList",
+    "domain_set",
+    "template_text",
+    "unit_key",
+]
 
 FormulaKey = tuple[str, tuple[tuple[str, str], ...]]
+UNIT_MARK = "#category"
+
+
+def unit_key(predicate: str, arity: int, index: int) -> FormulaKey:
+    """The key of category ``index``'s unit clause of ``predicate``."""
+    atom = Atom(predicate, tuple(Variable(f"a{i + 1}") for i in range(arity)))
+    return format_formula(atom), ((UNIT_MARK, str(index)),)
+
+
+def is_unit_key(key: FormulaKey) -> bool:
+    return len(key[1]) == 1 and key[1][0][0] == UNIT_MARK
+
+
+def _unit_template(key: FormulaKey, signature: Signature) -> FormulaTemplate:
+    name = key[0].split("(", 1)[0]
+    decl = signature.predicate(name)
+    names = [f"a{i + 1}" for i in range(decl.arity)]
+    atom = Atom(name, tuple(Variable(n) for n in names))
+    return FormulaTemplate(atom, 0.0, False, tuple(zip(names, decl.domains, strict=True)))
 
 
 def template_text(template: FormulaTemplate) -> str:
@@ -177,8 +209,13 @@ class KnowledgeList:
         key of each of its formulas."""
         wanted = None if indices is None else set(indices)
         chosen = [c for c in self.categories if wanted is None or c.index in wanted]
+        signature = signature or self.signature
+        units = [k for c in chosen for k in c.triplets if is_unit_key(k)]
         templates = [t for c in chosen for t in c.templates]
-        mln, keys = _expansion(tuple(templates), signature or self.signature)
+        templates += [_unit_template(k, signature) for k in units]
+        mln, keys = _expansion(tuple(templates), signature)
+        if units:  # a unit clause has one formula: the last ones are the units, in order
+            keys = [*keys[: len(keys) - len(units)], *units]
         triplets: dict[FormulaKey, Triplet] = {}
         for c in chosen:
             triplets.update(c.triplets)
@@ -189,6 +226,22 @@ class KnowledgeList:
             ]
         )
         return mln.with_weights(weights), keys
+
+    def with_units(self, index: int, predicates: Iterable[str]) -> KnowledgeList:
+        """Category ``index`` with a unit clause (weight 0, count 0) for each predicate
+        it does not have one for yet."""
+        c = self.category(index)
+        new = {}
+        for name in predicates:
+            key = unit_key(name, self.signature.predicate(name).arity, index)
+            if key not in c.triplets:
+                new[key] = Triplet(0.0, 0.0)
+        if not new:
+            return self
+        updated = replace(c, triplets={**c.triplets, **new})
+        return replace(
+            self, categories=tuple(updated if x.index == index else x for x in self.categories)
+        )
 
 
 def _pools(category: KnowledgeCategory, signature: Signature) -> tuple[tuple[str, ...], ...]:
@@ -256,7 +309,12 @@ def merge_categories(
     """Domain union, templates joined, triplets merged (conflicts by ``strategy``)."""
     texts = set(into.texts)
     templates = into.templates + tuple(t for t in other.templates if template_text(t) not in texts)
-    triplets, _ = merge_triplets(into.triplets, other.triplets, strategy)
+    # The merged category's unit clauses are one per predicate: the other's join its own.
+    theirs = {
+        (key[0], ((UNIT_MARK, str(into.index)),)) if is_unit_key(key) else key: t
+        for key, t in other.triplets.items()
+    }
+    triplets, _ = merge_triplets(into.triplets, theirs, strategy)
     return KnowledgeCategory(into.index, into.domains | other.domains, templates, triplets)
 
 

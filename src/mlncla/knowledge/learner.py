@@ -10,7 +10,12 @@ A learning step takes new formulas (an MLN), new evidence (databases) or both:
 3. the categories the evidence touches become standalone MLNs with their current weights
    and are trained on the step's evidence -- discriminatively on the configured query
    predicates, generatively for a category without any -- or, when the step brings
-   nothing unknown (known fraction >= ``structure_threshold``), structure-learned;
+   nothing unknown (known fraction >= ``structure_threshold``), structure-learned. As
+   with Alchemy's ``learnwts``, each formula's Gaussian prior is centred on its current
+   (stored) weight, which is how knowledge carries from step to step (the paper's
+   w_{t+1} = w_t + dw). A category with query predicates is trained only if the step holds
+   atoms of one of them: its database may bring other predicates only (a new formula's),
+   and training against an all-false query would wreck what the category knows;
 4. the trained triplets (w2, z2) are merged into the Knowledge List with the strategy.
 
 :func:`learning_step` is a pure function: the learner's state changes only when it
@@ -44,7 +49,9 @@ from mlncla.model.evidence import Database, Evidence
 from mlncla.model.mln import MLN, FormulaTemplate
 from mlncla.syntax.printer import format_formula
 
-__all__ = ["CumulativeLearner", "LearnerConfig", "learning_step"]
+__all__ = ["PRIOR_MEANS", "CumulativeLearner", "LearnerConfig", "learning_step"]
+
+PRIOR_MEANS = ("stored", "zero")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -61,8 +68,13 @@ class LearnerConfig:
         Structure-learn when the known fraction of the step's elements is at least this
         (1.0: only when everything is known); ``None`` never structure-learns.
     prior_stdev, prior_mean
-        The training prior (default as in Alchemy: stdev 2 discriminative, 100 generative;
-        mean 0). The ``bayes`` strategy sets its own per-formula prior.
+        The training prior, as Alchemy's ``learnwts`` on a category written out with its
+        current weights: stdev 2 discriminative, 100 generative; ``prior_mean="stored"``
+        centres each formula's prior on its stored weight (``"zero"``: on 0, for
+        comparison). The ``bayes`` strategy narrows the stdev with the evidence count.
+    unit_clauses
+        Train a unit clause per query predicate in each category trained
+        discriminatively (Alchemy's ``learnwts`` adds them by default), kept as triplets.
     """
 
     strategy: str = "balanced"
@@ -70,7 +82,8 @@ class LearnerConfig:
     count_mode: str = "predicate"
     structure_threshold: float | None = 1.0
     prior_stdev: float | None = None
-    prior_mean: str = "zero"
+    prior_mean: str = "stored"
+    unit_clauses: bool = True
     max_iterations: int = 1000
     exact_max_atoms: int = 12
 
@@ -84,9 +97,21 @@ class LearnerConfig:
             raise MlnclaError(
                 f"structure_threshold must be in [0, 1] or None, got {self.structure_threshold}"
             )
-        if self.prior_mean not in ("zero", "initial"):
-            raise MlnclaError(f"prior_mean must be 'zero' or 'initial', not {self.prior_mean!r}")
+        if self.prior_mean not in PRIOR_MEANS:
+            raise MlnclaError(
+                f"prior_mean must be one of {', '.join(PRIOR_MEANS)}, not {self.prior_mean!r}"
+            )
         object.__setattr__(self, "query", tuple(self.query))
+
+    def describe(self) -> str:
+        """One line: the strategy and the training prior, as ``kb show`` prints them."""
+        stdev = "2 / 100" if self.prior_stdev is None else f"{self.prior_stdev:g}"
+        mean = "stored weight" if self.prior_mean == "stored" else "0"
+        return (
+            f"strategy {self.strategy}, prior N({mean}, stdev {stdev}), "
+            f"unit clauses {'on' if self.unit_clauses else 'off'}, "
+            f"evidence counts {self.count_mode}, query {', '.join(self.query) or '-'}"
+        )
 
     @property
     def strategy_object(self) -> Strategy:
@@ -148,7 +173,11 @@ def learning_step(
         if index not in {c.index for c in grown.categories}
     )
     db_predicates = {lit.predicate for db in databases for lit in db.literals}
-    touched = grown.category_of_predicates(db_predicates) if databases else ()
+    reached = grown.category_of_predicates(db_predicates) if databases else ()
+    # A category with query predicates learns only from a step that holds some of their
+    # atoms; the others it reaches stay as they are (reported as untrained).
+    touched = tuple(i for i in reached if _has_query_atoms(grown, i, config, db_predicates))
+    untrained = tuple(i for i in reached if i not in touched)
     known_fraction = elements.known_fraction
     mode = "none"
     methods: dict[int, str] = {}
@@ -161,6 +190,10 @@ def learning_step(
             methods = dict.fromkeys(touched, "structure")
         else:
             mode = "weights"
+            if config.unit_clauses:
+                for index in touched:
+                    units = [q for q in config.query if q in grown.category(index).predicates()]
+                    grown = grown.with_units(index, units)
             for index in touched:
                 methods[index], found = _train_category(grown, index, databases, config, strategy)
                 trained.update(found)
@@ -185,6 +218,7 @@ def learning_step(
         },
         known_fraction=known_fraction,
         categories_touched=tuple(touched),
+        categories_untrained=untrained,
         categories_created=created,
         categories_merged=merged,
         methods=methods,
@@ -193,6 +227,13 @@ def learning_step(
         wall_time=time.perf_counter() - started,
     )
     return result, report
+
+
+def _has_query_atoms(
+    knowledge: KnowledgeList, index: int, config: LearnerConfig, db_predicates: set[str]
+) -> bool:
+    query = [q for q in config.query if q in knowledge.category(index).predicates()]
+    return not query or bool(db_predicates.intersection(query))
 
 
 def _train_category(
@@ -211,10 +252,11 @@ def _train_category(
     default_stdev = config.prior_stdev or (2.0 if query else 100.0)
     triplets = category.triplets
     priors = [strategy.prior(triplets[k], default_stdev) if k in triplets else None for k in keys]
-    prior_mean: object = config.prior_mean
+    # The stored weights are the category MLN's weights, i.e. learn_weights' "input".
+    prior_mean: object = "input" if config.prior_mean == "stored" else "zero"
     prior_stdev: object = config.prior_stdev
     if any(p is not None for p in priors):
-        base_mean = np.array(mln.weights) if config.prior_mean == "initial" else np.zeros(len(keys))
+        base_mean = np.array(mln.weights) if config.prior_mean == "stored" else np.zeros(len(keys))
         prior_mean = np.array([p[0] if p else base_mean[i] for i, p in enumerate(priors)])
         prior_stdev = np.array([p[1] if p else default_stdev for p in priors])
     result = learn_weights(
@@ -228,10 +270,13 @@ def _train_category(
         exact_max_atoms=config.exact_max_atoms,
     )
     counts = evidence_counts(mln, databases, config.count_mode)
+    # Formulas on a predicate the step has no atom of were not learned: no new triplet.
     return method, {
         key: Triplet(float(w), float(z))
-        for key, w, z, hard in zip(keys, result.mln.weights, counts, mln.hard, strict=True)
-        if not hard
+        for key, w, z, hard, held in zip(
+            keys, result.mln.weights, counts, mln.hard, result.unobserved, strict=True
+        )
+        if not hard and not held
     }
 
 
@@ -248,13 +293,14 @@ def _structure_step(
 
     templates = [t for i in touched for t in knowledge.category(i).templates]
     signature = working_signature(knowledge.signature, templates)
-    mln, _ = knowledge.to_mln(touched, signature=signature)
+    mln, keys = knowledge.to_mln(touched, signature=signature)
     predicates = sorted({p for i in touched for p in knowledge.category(i).predicates()})
     result = learn_structure(mln, databases, predicates=predicates)
     learned = result.mln
     new_templates = list(learned.templates[len(mln.templates) :])
     grown = knowledge.with_templates(new_templates, strategy) if new_templates else knowledge
-    learned_keys = _keys_of(learned)
+    # The learned MLN keeps the given formulas first, in order (unit clauses included).
+    learned_keys = [*keys, *_keys_of(learned)[len(keys) :]]
     counts = evidence_counts(learned, databases, config.count_mode)
     trained = {
         key: Triplet(float(w), float(z))

@@ -31,6 +31,8 @@ class StepReport:
     categories_created: tuple[int, ...]
     categories_merged: tuple[tuple[int, int], ...]  # (merged away, into)
     methods: dict[int, str]  # per touched category: discriminative / generative / structure
+    # reached by the step's predicates but without any atom of their query predicates
+    categories_untrained: tuple[int, ...] = ()
     formulas: tuple[FormulaChange, ...] = ()
     clauses_added: tuple[str, ...] = ()
     wall_time: float = 0.0
@@ -45,6 +47,7 @@ class StepReport:
         data["categories_merged"] = [list(pair) for pair in self.categories_merged]
         data["categories_touched"] = list(self.categories_touched)
         data["categories_created"] = list(self.categories_created)
+        data["categories_untrained"] = list(self.categories_untrained)
         data["clauses_added"] = list(self.clauses_added)
         return data
 

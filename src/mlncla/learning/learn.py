@@ -12,14 +12,15 @@ from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
-from mlncla.errors import MlnclaError
+from mlncla.errors import EvidenceError, MlnclaError
 from mlncla.learning.cll import conditional_likelihood
 from mlncla.learning.data import training_worlds
 from mlncla.learning.objective import Objective, Penalized
 from mlncla.learning.optimizers import OPTIMIZERS, OptimizerOptions
 from mlncla.learning.pll import PseudoLikelihood
+from mlncla.logic.analysis import predicates as formula_predicates
 from mlncla.logic.formula import Atom, Variable
 from mlncla.model.evidence import Database
 from mlncla.model.mln import MLN, FormulaTemplate
@@ -30,6 +31,7 @@ from mlncla.syntax.printer import format_formula
 __all__ = ["LearnedWeight", "LearningResult", "add_unit_clauses", "learn_weights"]
 
 METHODS = ("generative", "discriminative")
+PRIOR_MEANS = ("input", "zero")
 DEFAULTS = {
     "generative": {"optimizer": "lbfgs", "prior_stdev": 100.0},
     "discriminative": {"optimizer": "pscg", "prior_stdev": 2.0},
@@ -54,6 +56,8 @@ class LearningResult:
     iterations: int = 0
     gradient_norm: float = float("inf")
     wall_time: float = 0.0
+    # per formula: not learned, because it mentions a predicate without training atoms
+    unobserved: tuple[bool, ...] = ()
 
     def weights_table(self) -> list[LearnedWeight]:
         """Every formula with its learned weight and the '+' constants it was expanded with."""
@@ -103,6 +107,12 @@ def add_unit_clauses(mln: MLN, predicates: Iterable[str] | None = None) -> MLN:
     return learned.with_signature(mln.signature)
 
 
+def _unobserved_formulas(mln: MLN, observed: set[str]) -> NDArray[np.bool_]:
+    """Per formula: does it mention a predicate with no atom in the training data?"""
+    open_templates = [not set(formula_predicates(t.formula)) <= observed for t in mln.templates]
+    return np.array([open_templates[f.template] for f in mln.formulas], dtype=bool)
+
+
 def learn_weights(
     mln: MLN,
     databases: Sequence[Database],
@@ -111,7 +121,7 @@ def learn_weights(
     query: Iterable[str] = (),
     optimizer: str | None = None,
     prior_stdev: float | ArrayLike | None = None,
-    prior_mean: str | ArrayLike = "zero",
+    prior_mean: str | ArrayLike = "input",
     warm_start: bool = True,
     max_iterations: int = 1000,
     gradient_tolerance: float = 1e-6,
@@ -137,12 +147,18 @@ def learn_weights(
         ``perceptron``.
     prior_stdev, prior_mean
         Gaussian prior N(mean, stdev^2) on every free weight; stdev defaults to 2
-        (discriminative) or 100 (generative), as in Alchemy. ``prior_mean`` is ``"zero"``,
-        ``"initial"`` (the MLN's current weights) or one value per formula.
+        (discriminative) or 100 (generative), as in Alchemy. ``prior_mean`` is ``"input"``
+        (default, as Alchemy's ``learnwts``: each formula's prior is centred on the weight
+        the input MLN gives it, 0 for a formula written without one), ``"zero"``, or one
+        value per formula.
     warm_start
         Start from the MLN's current weights (else from zero).
     add_units
         Add a unit clause per predicate first (Alchemy does by default).
+
+    A predicate with no atom at all in the training databases is *open* (unknown), as in
+    Alchemy, not all false: the formulas that mention it are not learned (they keep their
+    input weights, the MAP of a prior without data) and take no part in the objective.
     fixed
         Formula indices whose weights are not learned.
     separate_databases
@@ -155,6 +171,8 @@ def learn_weights(
     ------
     MlnclaError
         Bad options, bad training data, or (discriminative) no query predicate.
+    EvidenceError
+        The training data holds no atom of any query predicate, or unknown atoms.
 
     Examples
     --------
@@ -177,12 +195,30 @@ def learn_weights(
             "discriminative learning needs query predicates",
             hint="pass query=['Pred', ...] (the predicates to predict), or use generative",
         )
+    observed = {lit.predicate for db in databases for lit in db.literals}
     optimizer = optimizer or str(DEFAULTS[method]["optimizer"])
     optimize = OPTIMIZERS.get(optimizer)
     if add_units:
-        mln = add_unit_clauses(mln)
+        mln = add_unit_clauses(
+            mln, [p.name for p in mln.signature.predicates if p.name in observed]
+        )
     worlds = training_worlds(mln, databases, separate=separate_databases)
-    expanded = mln.with_signature(worlds[0].signature)
+    if query and not observed & set(query):
+        raise EvidenceError(
+            f"the training databases hold no atom of the query predicate(s) {', '.join(query)}",
+            hint="add their true (and, where not closed world, false) atoms to the training data",
+        )
+    given = mln.with_signature(worlds[0].signature)
+    unobserved = _unobserved_formulas(given, observed)
+    # Open predicates: their formulas must not see them as all false, so they are switched
+    # off (weight 0, soft) while the others are learned, and get their weights back after.
+    expanded = MLN(
+        given.signature,
+        given.templates,
+        given.formulas,
+        np.where(unobserved, 0.0, given.weights),
+        given.hard & ~unobserved,
+    )
     objective: Objective
     if method == "discriminative":
         objective = conditional_likelihood(
@@ -204,6 +240,7 @@ def learn_weights(
     if any(not 0 <= i < n for i in fixed_list):
         raise MlnclaError(f"fixed formula indices must be in 0..{n - 1}")
     free_mask[fixed_list] = False
+    free_mask[unobserved] = False
     free = np.flatnonzero(free_mask).astype(np.int64)
     stdev = np.broadcast_to(
         np.asarray(
@@ -215,18 +252,19 @@ def learn_weights(
     if np.any(stdev <= 0):
         raise MlnclaError("prior_stdev must be positive")
     if isinstance(prior_mean, str):
-        if prior_mean not in ("zero", "initial"):
+        if prior_mean not in PRIOR_MEANS:
             raise MlnclaError(
-                f"prior_mean must be 'zero', 'initial' or an array, not {prior_mean!r}"
+                f"prior_mean must be one of {', '.join(PRIOR_MEANS)} or an array of one mean "
+                f"per formula, not {prior_mean!r}"
             )
-        mean = np.zeros(n) if prior_mean == "zero" else np.array(expanded.weights, dtype=np.float64)
+        mean = np.zeros(n) if prior_mean == "zero" else np.array(given.weights, dtype=np.float64)
     else:
         mean = np.broadcast_to(np.asarray(prior_mean, dtype=np.float64), (n,)).copy()
     problem = Penalized(objective, initial, free, mean, stdev)
     options = OptimizerOptions(max_iterations=max_iterations, gradient_tolerance=gradient_tolerance)
     found = optimize(problem, initial[free], options, progress)
-    weights = problem.expand(found.x)
-    learned = expanded.with_weights(weights)
+    weights = np.where(unobserved, given.weights, problem.expand(found.x))
+    learned = MLN(given.signature, given.templates, given.formulas, weights, given.hard)
     return LearningResult(
         mln=learned.with_signature(_model_signature(learned, mln)),
         method=method,
@@ -236,4 +274,5 @@ def learn_weights(
         iterations=found.iterations,
         gradient_norm=found.gradient_norm,
         wall_time=time.perf_counter() - started,
+        unobserved=tuple(bool(u) for u in unobserved),
     )
