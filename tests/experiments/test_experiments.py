@@ -124,3 +124,31 @@ def test_mean_interval() -> None:
     assert low == pytest.approx(2.0 - 4.302652729911275 * 1.0 / 3**0.5)
     assert high == pytest.approx(2.0 + 4.302652729911275 / 3**0.5)
     assert mean_interval([])[3] == 0
+
+
+def test_formulas_experiment_never_trains_a_category_without_its_query_atoms(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    # Every order of the five formulas in which 'IsA => IsA' comes after 'IsA =>
+    # HasAffordance' hands the latter's category a step with IsA atoms only.
+    from mlncla.experiments.formulas import FormulasConfig, formulas_run
+    from mlncla.knowledge import learner as learner_module
+
+    trained: list[tuple[int, bool]] = []
+    original = learner_module._train_category
+
+    def spy(knowledge, index, databases, config, strategy):  # type: ignore[no-untyped-def]
+        category = knowledge.category(index)
+        query = [q for q in config.query if q in category.predicates()]
+        present = {lit.predicate for db in databases for lit in db.literals}
+        trained.append((index, not query or bool(present & set(query))))
+        return original(knowledge, index, databases, config, strategy)
+
+    monkeypatch.setattr(learner_module, "_train_category", spy)
+    config = FormulasConfig(runs=1, strategies=("balanced",), baselines=False)
+    orders = []
+    for run in range(4):
+        output = formulas_run(config, run)
+        orders.append(output["order"])
+    assert any(o.index(5) > o.index(1) for o in orders)  # the case occurs
+    assert trained and all(ok for _, ok in trained)
