@@ -1,6 +1,5 @@
 from __future__ import annotations
 
-import os
 import signal
 import sqlite3
 import subprocess
@@ -12,7 +11,13 @@ import pytest
 from mlncla.cli import main
 from mlncla.knowledge import LearnerConfig, Triplet
 from mlncla.knowledge import learner as learner_module
-from mlncla.store import KnowledgeBase, KnowledgeBaseError, knowledge_from_json, knowledge_to_json
+from mlncla.store import (
+    KnowledgeBase,
+    KnowledgeBaseError,
+    StoreHooks,
+    knowledge_from_json,
+    knowledge_to_json,
+)
 from mlncla.syntax import load_database, load_mln
 from tests.knowledge.test_learner import batches
 
@@ -87,20 +92,32 @@ def test_bad_input_leaves_the_kb_byte_identical(
     assert _snapshot(kb_path, capsys) == before
 
 
+_PAUSED_WRITER = """
+import sys, time
+from mlncla.store import KnowledgeBase, StoreHooks
+from mlncla.syntax import load_database
+
+def pause(number):
+    print(f"step {number} written, pausing before commit", file=sys.stderr, flush=True)
+    time.sleep(30)
+
+with KnowledgeBase.open(sys.argv[1], hooks=StoreHooks(before_commit=pause)) as kb:
+    kb.learn(databases=[load_database(sys.argv[2])])
+"""
+
+
 def test_sigkill_mid_step_leaves_the_previous_step(kb_path: Path, tmp_path: Path) -> None:
     step = tmp_path / "step.db"
     step.write_text("IsA(Cat, Animal)\nHasAffordance(Cat, Grasp)\n")
-    env = {**os.environ, "MLNCLA_PAUSE_BEFORE_COMMIT": "30"}
     process = subprocess.Popen(
-        [sys.executable, "-m", "mlncla", "kb", "learn", str(kb_path), "--db", str(step)],
-        env=env,
+        [sys.executable, "-c", _PAUSED_WRITER, str(kb_path), str(step)],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,
     )
-    # The store logs when the step's row is written and the transaction still open.
+    # The hook runs when the step's row is written and the transaction still open.
     assert process.stderr is not None
     line = process.stderr.readline().decode()
-    assert "pausing 30.0 s before commit" in line, line
+    assert "step 2 written, pausing before commit" in line, line
     assert process.poll() is None
     process.send_signal(signal.SIGKILL)
     process.wait()
@@ -110,12 +127,25 @@ def test_sigkill_mid_step_leaves_the_previous_step(kb_path: Path, tmp_path: Path
         assert [e.kind for e in kb.history()] == ["init", "learn"]
 
 
+def test_the_before_commit_hook_sees_the_uncommitted_step(kb_path: Path, zhu2014: Path) -> None:
+    seen = []
+
+    def look(number: int) -> None:
+        with KnowledgeBase.open(kb_path) as other:  # another connection: not committed yet
+            seen.append((number, other.step))
+
+    with KnowledgeBase.open(kb_path, hooks=StoreHooks(before_commit=look)) as kb:
+        kb.learn(databases=[batches(zhu2014)[1]])
+        assert kb.step == 2
+    assert seen == [(2, 1)]
+
+
 def test_schema_version_and_foreign_files(tmp_path: Path, kb_path: Path) -> None:
     connection = sqlite3.connect(kb_path)
     connection.execute("UPDATE meta SET value = '99' WHERE key = 'schema_version'")
     connection.commit()
     connection.close()
-    with pytest.raises(KnowledgeBaseError, match="schema version 99, this mlncla reads version 1"):
+    with pytest.raises(KnowledgeBaseError, match="schema version 99, this mlncla reads version 2"):
         KnowledgeBase.open(kb_path)
     text = tmp_path / "notes.txt"
     text.write_text("not a database")

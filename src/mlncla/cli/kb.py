@@ -136,7 +136,7 @@ def _learn(args: argparse.Namespace) -> int:
         if args.format == "json":
             print(json.dumps(report, indent=2))
         else:
-            print(f"step {kb.step}: {_summary(report)}")
+            print(f"step {report['step']}: {_summary(report)}")
     return 0
 
 
@@ -228,8 +228,8 @@ def _history(args: argparse.Namespace) -> int:
 
 def _undo(args: argparse.Namespace) -> int:
     with KnowledgeBase.open(args.kb) as kb:
-        kb.undo(args.to)
-        print(f"step {kb.step}: back to the state after step {args.to}")
+        number = kb.undo(args.to)
+        print(f"step {number}: back to the state after step {args.to}")
     return 0
 
 

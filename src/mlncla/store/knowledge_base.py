@@ -1,14 +1,23 @@
 """The persistent knowledge base: an SQLite file (WAL) holding every step's Knowledge List.
 
-Schema (version 1)::
+Schema (version 2)::
 
     meta(key, value)                     schema_version, created, config (JSON)
     steps(number, created, kind,         kind: init | learn | undo
-          inputs, report, knowledge)     inputs: {name: sha256}; report and knowledge: JSON
+          inputs, report, knowledge,     inputs: {name: sha256}; report and knowledge: JSON
+          base)                          the step this one was computed from
 
-A learning step is computed in memory first and then written in one transaction, so an
-error or a kill at any point leaves the previous state; ``undo`` appends a step that
-restores an earlier one (history is never rewritten).
+Steps are serialisable. A learning step is computed in memory from its *base* step (the
+last one when it starts), then written in one ``BEGIN IMMEDIATE`` transaction that first
+checks that the base is still the last step. If another writer got there first, the step
+is recomputed on the new last step (``StoreOptions.retries`` times; the last time while
+holding the write lock, so it cannot lose again), or, with ``retries=0`` or a pinned
+``base``, fails with :class:`StepConflictError`. Nothing is ever overwritten: the
+knowledge after step n is always step n-1's (or its base's) knowledge plus step n's input.
+
+An error or a kill at any point leaves the previous state; ``undo`` appends a step that
+restores an earlier one (history is never rewritten). A :class:`KnowledgeBase` may be
+shared between threads: each thread reads and writes through its own connection.
 """
 
 from __future__ import annotations
@@ -16,29 +25,29 @@ from __future__ import annotations
 import hashlib
 import json
 import logging
-import os
 import sqlite3
+import threading
 import time
-from collections.abc import Iterator, Mapping, Sequence
-from contextlib import contextmanager
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass
 from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
-from mlncla.errors import MlnclaError
 from mlncla.knowledge.knowledge_list import KnowledgeList
 from mlncla.knowledge.learner import CumulativeLearner, LearnerConfig, learning_step
 from mlncla.model.evidence import Database
 from mlncla.model.mln import MLN
+from mlncla.store.connections import Connections, StoreHooks, StoreOptions
+from mlncla.store.errors import KnowledgeBaseError, StepConflictError
 from mlncla.store.serialize import knowledge_from_json, knowledge_to_json
 
-__all__ = ["SCHEMA_VERSION", "HistoryEntry", "KnowledgeBase", "KnowledgeBaseError", "digest"]
+__all__ = ["SCHEMA_VERSION", "HistoryEntry", "KnowledgeBase", "digest"]
 
 log = logging.getLogger(__name__)
 
-SCHEMA_VERSION = 1
-_PAUSE = "MLNCLA_PAUSE_BEFORE_COMMIT"  # seconds; lets tests kill a step mid-transaction
+SCHEMA_VERSION = 2
+_CACHED_STEPS = 4
 
 _SCHEMA = """
 CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
@@ -48,13 +57,23 @@ CREATE TABLE steps (
     kind TEXT NOT NULL,
     inputs TEXT NOT NULL,
     report TEXT NOT NULL,
-    knowledge TEXT NOT NULL
+    knowledge TEXT NOT NULL,
+    base INTEGER
 );
 """
+# Version 1 had no base column; every step's base was the step before it.
+_MIGRATE_FROM_1 = (
+    "ALTER TABLE steps ADD COLUMN base INTEGER",
+    "UPDATE steps SET base = number - 1 WHERE number > 0",
+    "UPDATE meta SET value = '2' WHERE key = 'schema_version'",
+)
+_INSERT = (
+    "INSERT INTO steps (number, created, kind, inputs, report, knowledge, base) "
+    "VALUES (?, ?, ?, ?, ?, ?, ?)"
+)
 
-
-class KnowledgeBaseError(MlnclaError, OSError):
-    """The knowledge base file is missing, not a knowledge base, or of another version."""
+# A step's computation: the base knowledge -> (report, new knowledge).
+_Compute = Callable[[KnowledgeList], tuple[dict[str, Any], KnowledgeList]]
 
 
 def digest(text: str) -> str:
@@ -68,31 +87,63 @@ class HistoryEntry:
     kind: str
     inputs: dict[str, str]
     report: dict[str, Any]
+    base: int | None = None
 
 
 def _now() -> str:
     return datetime.now(UTC).isoformat(timespec="seconds")
 
 
-class KnowledgeBase:
-    """A knowledge base on disk. Create with :meth:`create`, open with :meth:`open`."""
+def _last_step(connection: sqlite3.Connection) -> int:
+    (number,) = connection.execute("SELECT MAX(number) FROM steps").fetchone()
+    return int(number)
 
-    def __init__(self, path: Path, connection: sqlite3.Connection) -> None:
+
+class KnowledgeBase:
+    """A knowledge base on disk. Create with :meth:`create`, open with :meth:`open`.
+
+    >>> import tempfile
+    >>> from mlncla.syntax import parse_database, parse_mln
+    >>> mln = parse_mln("Shape(object, shape)\\nAff(object, action)\\nShape(o, +s) => Aff(o, +a)")
+    >>> folder = tempfile.mkdtemp()
+    >>> with KnowledgeBase.create(f"{folder}/robot.kb", mln, LearnerConfig(query=("Aff",))) as kb:
+    ...     report = kb.learn(databases=[parse_database("Shape(Ball, Round)\\nAff(Ball, Throw)")])
+    ...     report["step"], report["base"], [e.kind for e in kb.history()]
+    (1, 0, ['init', 'learn'])
+    """
+
+    def __init__(
+        self,
+        path: Path,
+        *,
+        options: StoreOptions | None = None,
+        hooks: StoreHooks | None = None,
+    ) -> None:
         self.path = path
-        self._db = connection
-        self._cached: tuple[int, KnowledgeList] | None = None  # (step, its knowledge)
+        self.options = options or StoreOptions()
+        self._connections = Connections(path, self.options, hooks or StoreHooks())
+        self._hooks = hooks or StoreHooks()
+        self._lock = threading.Lock()
+        self._cache: dict[int, KnowledgeList] = {}
+        self._config: LearnerConfig | None = None
 
     # -- lifecycle ---------------------------------------------------------------------
     @classmethod
     def create(
-        cls, path: str | Path, mln: MLN, config: LearnerConfig | None = None
+        cls,
+        path: str | Path,
+        mln: MLN,
+        config: LearnerConfig | None = None,
+        *,
+        options: StoreOptions | None = None,
+        hooks: StoreHooks | None = None,
     ) -> KnowledgeBase:
         """A new knowledge base holding ``mln`` as step 0.
 
         Raises
         ------
         KnowledgeBaseError
-            If ``path`` exists.
+            If ``path`` exists, or cannot be written (a typed subclass says why).
         """
         path = Path(path)
         if path.exists():
@@ -101,10 +152,12 @@ class KnowledgeBase:
             )
         config = config or LearnerConfig()
         knowledge = KnowledgeList.from_mln(mln, config.strategy_object)
-        connection = sqlite3.connect(path, isolation_level=None)
+        kb = cls(path, options=options, hooks=hooks)
         try:
-            connection.execute("PRAGMA journal_mode=WAL")
-            with _transaction(connection):
+            connections = kb._connections
+            with connections.guard("creating the knowledge base"):
+                connections.get().execute("PRAGMA journal_mode=WAL")
+            with connections.write("creating the knowledge base") as connection:
                 for statement in _SCHEMA.split(";"):
                     if statement.strip():
                         connection.execute(statement)
@@ -117,22 +170,34 @@ class KnowledgeBase:
                     ],
                 )
                 connection.execute(
-                    "INSERT INTO steps VALUES (0, ?, 'init', '{}', ?, ?)",
+                    _INSERT,
                     (
+                        0,
                         _now(),
+                        "init",
+                        "{}",
                         json.dumps({"templates": len(mln.templates)}),
                         json.dumps(knowledge_to_json(knowledge)),
+                        None,
                     ),
                 )
         except BaseException:
-            connection.close()
-            path.unlink(missing_ok=True)
+            kb.close()
+            for suffix in ("", "-wal", "-shm", "-journal"):
+                Path(f"{path}{suffix}").unlink(missing_ok=True)
             raise
-        return cls(path, connection)
+        return kb
 
     @classmethod
-    def open(cls, path: str | Path) -> KnowledgeBase:
-        """Open an existing knowledge base (its schema version is checked).
+    def open(
+        cls,
+        path: str | Path,
+        *,
+        options: StoreOptions | None = None,
+        hooks: StoreHooks | None = None,
+    ) -> KnowledgeBase:
+        """Open an existing knowledge base (its schema version is checked; a version-1
+        file is upgraded in place).
 
         Raises
         ------
@@ -144,29 +209,46 @@ class KnowledgeBase:
             raise KnowledgeBaseError(
                 f"no knowledge base at {path}", hint="create one with 'mlncla kb init'"
             )
-        connection = sqlite3.connect(path, isolation_level=None)
+        kb = cls(path, options=options, hooks=hooks)
         try:
-            row = connection.execute(
-                "SELECT value FROM meta WHERE key = 'schema_version'"
-            ).fetchone()
+            kb._check_schema()
+        except BaseException:
+            kb.close()
+            raise
+        return kb
+
+    def _check_schema(self) -> None:
+        connections = self._connections
+        try:
+            row = (
+                connections.get()
+                .execute("SELECT value FROM meta WHERE key = 'schema_version'")
+                .fetchone()
+            )
         except sqlite3.DatabaseError:
-            connection.close()
             raise KnowledgeBaseError(
-                f"{path} is not an mlncla knowledge base",
+                f"{self.path} is not an mlncla knowledge base",
                 hint="check the path; knowledge bases are made by 'mlncla kb init'",
             ) from None
-        if row is None or row[0] != str(SCHEMA_VERSION):
-            connection.close()
-            found = None if row is None else row[0]
+        found = None if row is None else row[0]
+        if found == "1":
+            with connections.write("upgrading the knowledge base to schema version 2") as db:
+                if (
+                    db.execute("SELECT value FROM meta WHERE key = 'schema_version'").fetchone()[0]
+                    == "1"
+                ):
+                    for statement in _MIGRATE_FROM_1:
+                        db.execute(statement)
+            log.info("%s upgraded to schema version %d", self.path, SCHEMA_VERSION)
+        elif found != str(SCHEMA_VERSION):
             raise KnowledgeBaseError(
-                f"{path} has schema version {found}, this mlncla reads version {SCHEMA_VERSION}",
+                f"{self.path} has schema version {found}, this mlncla reads version "
+                f"{SCHEMA_VERSION}",
                 hint="use the mlncla version that wrote it, or export and re-create the KB",
             )
-        connection.execute("PRAGMA journal_mode=WAL")
-        return cls(path, connection)
 
     def close(self) -> None:
-        self._db.close()
+        self._connections.close()
 
     def __enter__(self) -> KnowledgeBase:
         return self
@@ -177,35 +259,66 @@ class KnowledgeBase:
     # -- state -------------------------------------------------------------------------
     @property
     def config(self) -> LearnerConfig:
-        (text,) = self._db.execute("SELECT value FROM meta WHERE key = 'config'").fetchone()
-        return LearnerConfig(**json.loads(text))
+        if self._config is None:
+            with self._connections.guard("reading the configuration"):
+                (text,) = (
+                    self._connections.get()
+                    .execute("SELECT value FROM meta WHERE key = 'config'")
+                    .fetchone()
+                )
+            self._config = LearnerConfig(**json.loads(text))
+        return self._config
 
     @property
     def step(self) -> int:
-        (number,) = self._db.execute("SELECT MAX(number) FROM steps").fetchone()
-        return int(number)
+        """The number of the last step."""
+        with self._connections.guard("reading the last step"):
+            return _last_step(self._connections.get())
 
     def knowledge(self, step: int | None = None) -> KnowledgeList:
-        number = self.step if step is None else step
-        if self._cached is not None and self._cached[0] == number:
-            return self._cached[1]
-        row = self._db.execute("SELECT knowledge FROM steps WHERE number = ?", (number,)).fetchone()
+        """The Knowledge List after ``step`` (default: the last step)."""
+        return self.snapshot(step)[1]
+
+    def snapshot(self, step: int | None = None) -> tuple[int, KnowledgeList]:
+        """``(number, knowledge)`` of one step (default: the last), read consistently:
+        a step's knowledge never changes once it is committed."""
+        with self._connections.guard("reading the knowledge"):
+            connection = self._connections.get()
+            number = _last_step(connection) if step is None else step
+            with self._lock:
+                cached = self._cache.get(number)
+            if cached is not None:
+                return number, cached
+            row = connection.execute(
+                "SELECT knowledge FROM steps WHERE number = ?", (number,)
+            ).fetchone()
         if row is None:
             raise KnowledgeBaseError(f"no step {number} in {self.path} (last: {self.step})")
         knowledge = knowledge_from_json(json.loads(row[0]))
-        self._cached = (number, knowledge)
-        return knowledge
+        with self._lock:
+            self._cache[number] = knowledge
+            while len(self._cache) > _CACHED_STEPS:
+                del self._cache[min(self._cache)]
+        return number, knowledge
 
     def learner(self) -> CumulativeLearner:
         return CumulativeLearner(self.knowledge(), self.config)
 
-    def history(self) -> list[HistoryEntry]:
-        rows = self._db.execute(
-            "SELECT number, created, kind, inputs, report FROM steps ORDER BY number"
-        ).fetchall()
+    def history(self, offset: int = 0, limit: int | None = None) -> list[HistoryEntry]:
+        """The steps in order, from step ``offset``, at most ``limit`` of them."""
+        with self._connections.guard("reading the history"):
+            rows = (
+                self._connections.get()
+                .execute(
+                    "SELECT number, created, kind, inputs, report, base FROM steps "
+                    "WHERE number >= ? ORDER BY number LIMIT ?",
+                    (offset, -1 if limit is None else limit),
+                )
+                .fetchall()
+            )
         return [
-            HistoryEntry(int(n), created, kind, json.loads(inputs), json.loads(report))
-            for n, created, kind, inputs, report in rows
+            HistoryEntry(int(n), created, kind, json.loads(inputs), json.loads(report), base)
+            for n, created, kind, inputs, report, base in rows
         ]
 
     # -- changes -----------------------------------------------------------------------
@@ -215,47 +328,124 @@ class KnowledgeBase:
         databases: Sequence[Database] = (),
         *,
         inputs: Mapping[str, str] | None = None,
+        base: int | None = None,
     ) -> dict[str, Any]:
-        """One learning step, stored atomically; returns its report as JSON data.
+        """One learning step, stored atomically; returns its report as JSON data, with the
+        ``step`` it was stored as and the ``base`` step it was computed from.
 
         ``inputs`` maps input names (file names) to their text, hashed into the history.
-        """
-        started = time.perf_counter()
-        knowledge, report = learning_step(self.knowledge(), self.config, mln, list(databases))
-        data = report.to_json()
-        data["wall_time"] = time.perf_counter() - started
-        hashes = {name: digest(text) for name, text in (inputs or {}).items()}
-        self._append("learn", hashes, data, knowledge)
-        return data
+        ``base`` pins the base step: if it is not the last step when the step is written,
+        :class:`StepConflictError` is raised instead of recomputing.
 
-    def undo(self, to: int) -> None:
-        """Restore the state after step ``to`` (recorded as a new step)."""
-        if not 0 <= to <= self.step:
-            raise KnowledgeBaseError(f"no step {to} to undo to (steps 0..{self.step})")
-        self._append("undo", {}, {"to": to}, self.knowledge(to))
+        Raises
+        ------
+        MlnclaError
+            Bad input (nothing is written).
+        StepConflictError
+            The base step was overtaken and may not be recomputed.
+        KnowledgeBaseError
+            The file cannot be written (a typed subclass says why; nothing is written).
+        """
+        config = self.config
+        databases = list(databases)
+
+        def compute(knowledge: KnowledgeList) -> tuple[dict[str, Any], KnowledgeList]:
+            started = time.perf_counter()
+            new, report = learning_step(knowledge, config, mln, databases)
+            data = report.to_json()
+            data["wall_time"] = time.perf_counter() - started
+            return data, new
+
+        hashes = {name: digest(text) for name, text in (inputs or {}).items()}
+        number, stored_base, data = self._append("learn", hashes, compute, base)
+        return {**data, "step": number, "base": stored_base}
+
+    def undo(self, to: int, *, base: int | None = None) -> int:
+        """Restore the state after step ``to`` (recorded as a new step); returns its number.
+
+        Raises
+        ------
+        KnowledgeBaseError
+            If there is no step ``to``.
+        StepConflictError
+            If ``base`` is given and is no longer the last step.
+        """
+        last = self.step
+        if not 0 <= to <= last:
+            raise KnowledgeBaseError(
+                f"no step {to} to undo to (steps 0..{last})",
+                hint="see the step numbers with 'mlncla kb history'",
+            )
+        restored = self.knowledge(to)
+        number, _, _ = self._append("undo", {}, lambda _: ({"to": to}, restored), base, retries=1)
+        return number
 
     def _append(
-        self, kind: str, inputs: dict[str, str], report: dict[str, Any], knowledge: KnowledgeList
+        self,
+        kind: str,
+        inputs: dict[str, str],
+        compute: _Compute,
+        pinned: int | None,
+        retries: int | None = None,
+    ) -> tuple[int, int, dict[str, Any]]:
+        """Compute a step on its base and append it if the base is still the last step."""
+        retries = self.options.retries if retries is None else retries
+        if pinned is not None:
+            retries = 0
+        for attempt in range(retries + 1):
+            if attempt > 0 and attempt == retries:
+                # The last chance: compute while holding the write lock, so no one can
+                # overtake us (other writers wait up to StoreOptions.timeout).
+                with self._connections.write(f"writing a {kind} step") as connection:
+                    base = _last_step(connection)
+                    report, knowledge = compute(self.knowledge(base))
+                    self._insert(connection, kind, inputs, report, knowledge, base)
+                return self._committed(base, knowledge, report)
+            base = self.step if pinned is None else pinned
+            if pinned is not None and base != self.step:
+                raise self._conflict(kind, base, self.step)
+            report, knowledge = compute(self.knowledge(base))
+            snapshot = json.dumps(knowledge_to_json(knowledge))
+            with self._connections.write(f"writing a {kind} step") as connection:
+                last = _last_step(connection)
+                if last == base:
+                    self._insert(connection, kind, inputs, report, knowledge, base, snapshot)
+                    return self._committed(base, knowledge, report)
+            log.info("%s step on base %d overtaken by step %d; recomputing", kind, base, last)
+        raise self._conflict(kind, base, last)
+
+    def _insert(
+        self,
+        connection: sqlite3.Connection,
+        kind: str,
+        inputs: dict[str, str],
+        report: dict[str, Any],
+        knowledge: KnowledgeList,
+        base: int,
+        snapshot: str | None = None,
     ) -> None:
-        snapshot = json.dumps(knowledge_to_json(knowledge))
-        with _transaction(self._db):
-            self._db.execute(
-                "INSERT INTO steps VALUES (?, ?, ?, ?, ?, ?)",
-                (self.step + 1, _now(), kind, json.dumps(inputs), json.dumps(report), snapshot),
-            )
-            pause = float(os.environ.get(_PAUSE, "0") or 0)
-            if pause > 0:
-                log.warning("step %d written, pausing %.1f s before commit", self.step + 1, pause)
-                time.sleep(pause)
-        self._cached = (self.step, knowledge)
+        number = base + 1
+        snapshot = snapshot or json.dumps(knowledge_to_json(knowledge))
+        connection.execute(
+            _INSERT,
+            (number, _now(), kind, json.dumps(inputs), json.dumps(report), snapshot, base),
+        )
+        if self._hooks.before_commit is not None:
+            self._hooks.before_commit(number)
 
+    def _committed(
+        self, base: int, knowledge: KnowledgeList, report: dict[str, Any]
+    ) -> tuple[int, int, dict[str, Any]]:
+        with self._lock:
+            self._cache[base + 1] = knowledge
+            while len(self._cache) > _CACHED_STEPS:
+                del self._cache[min(self._cache)]
+        return base + 1, base, report
 
-@contextmanager
-def _transaction(connection: sqlite3.Connection) -> Iterator[None]:
-    connection.execute("BEGIN IMMEDIATE")
-    try:
-        yield
-    except BaseException:
-        connection.execute("ROLLBACK")
-        raise
-    connection.execute("COMMIT")
+    def _conflict(self, kind: str, base: int, last: int) -> StepConflictError:
+        return StepConflictError(
+            f"{self.path}: the {kind} step was computed on step {base}, but step {last} is "
+            "now the last one (another writer got there first); nothing was written",
+            hint="send the step again on the new state (or allow retries: "
+            "StoreOptions(retries=...))",
+        )

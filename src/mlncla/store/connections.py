@@ -1,0 +1,132 @@
+"""SQLite connections for one knowledge base file: one per thread, typed errors, transactions.
+
+Every thread gets its own connection (SQLite's own locking then serialises writers across
+threads exactly as across processes, and WAL lets readers go on while one writes). Every
+access runs under :meth:`Connections.guard`, which turns an ``sqlite3.Error`` into the
+typed :class:`~mlncla.store.errors.KnowledgeBaseError` for it.
+"""
+
+from __future__ import annotations
+
+import sqlite3
+import threading
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+
+from mlncla.errors import MlnclaError
+from mlncla.store.errors import KnowledgeBaseError, storage_error
+
+__all__ = ["Connections", "StoreHooks", "StoreOptions"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class StoreOptions:
+    """How a knowledge base handles concurrent writers.
+
+    retries
+        How many times a step whose base step was overtaken by another writer is
+        recomputed on the new last step. The last recomputation holds the write lock while
+        it computes, so it cannot be overtaken. ``0``: an overtaken step fails with
+        :class:`~mlncla.store.errors.StepConflictError` instead.
+    timeout
+        Seconds to wait for another writer's lock before failing with
+        :class:`~mlncla.store.errors.KnowledgeBaseBusyError`.
+
+    >>> StoreOptions(retries=-1)
+    Traceback (most recent call last):
+    ...
+    mlncla.errors.MlnclaError: retries must be >= 0, got -1
+    """
+
+    retries: int = 3
+    timeout: float = 30.0
+
+    def __post_init__(self) -> None:
+        if self.retries < 0:
+            raise MlnclaError(f"retries must be >= 0, got {self.retries}")
+        if not self.timeout >= 0:
+            raise MlnclaError(f"timeout must be >= 0 seconds, got {self.timeout}")
+
+
+@dataclass(frozen=True, kw_only=True)
+class StoreHooks:
+    """Injection points for tests and instrumentation (no effect when left ``None``).
+
+    on_connect
+        Called with every new SQLite connection (e.g. to set a pragma).
+    before_commit
+        Called with the step number inside the write transaction, after the step's row
+        is written and before it is committed.
+    """
+
+    on_connect: Callable[[sqlite3.Connection], None] | None = None
+    before_commit: Callable[[int], None] | None = None
+
+
+class Connections:
+    """The connections to one file, one per thread; closed together by :meth:`close`."""
+
+    def __init__(self, path: Path, options: StoreOptions, hooks: StoreHooks) -> None:
+        self.path = path
+        self.options = options
+        self.hooks = hooks
+        self._local = threading.local()
+        self._lock = threading.Lock()
+        self._all: list[sqlite3.Connection] = []
+        self._closed = False
+
+    def get(self) -> sqlite3.Connection:
+        """This thread's connection (opened on first use)."""
+        if self._closed:
+            raise KnowledgeBaseError(
+                f"{self.path} is closed", hint="open it again with KnowledgeBase.open"
+            )
+        connection: sqlite3.Connection | None = getattr(self._local, "connection", None)
+        if connection is None:
+            with self.guard("opening the knowledge base"):
+                connection = sqlite3.connect(
+                    self.path,
+                    isolation_level=None,
+                    timeout=self.options.timeout,
+                    check_same_thread=False,  # only close() touches it from another thread
+                )
+                if self.hooks.on_connect is not None:
+                    self.hooks.on_connect(connection)
+            with self._lock:
+                self._all.append(connection)
+            self._local.connection = connection
+        return connection
+
+    def close(self) -> None:
+        with self._lock:
+            self._closed = True
+            connections, self._all = self._all, []
+        for connection in connections:
+            connection.close()
+
+    @contextmanager
+    def guard(self, what: str) -> Iterator[None]:
+        """Run a block of SQLite calls; their errors become typed knowledge-base errors."""
+        try:
+            yield
+        except sqlite3.Error as error:
+            raise storage_error(self.path, what, error) from error
+
+    @contextmanager
+    def write(self, what: str) -> Iterator[sqlite3.Connection]:
+        """A write transaction (``BEGIN IMMEDIATE``): committed at the end, rolled back on
+        any exception, including a typed one raised for an SQLite failure."""
+        connection = self.get()
+        with self.guard(what):
+            connection.execute("BEGIN IMMEDIATE")
+        try:
+            with self.guard(what):
+                yield connection
+                connection.execute("COMMIT")
+        except BaseException:
+            if connection.in_transaction:
+                with self.guard(f"rolling back {what}"):
+                    connection.execute("ROLLBACK")
+            raise

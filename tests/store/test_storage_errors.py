@@ -1,0 +1,125 @@
+"""SQLite failures become typed, positioned errors and leave the file byte-identical."""
+
+from __future__ import annotations
+
+import re
+import sqlite3
+from collections.abc import Callable
+from pathlib import Path
+
+import pytest
+
+from mlncla.errors import MlnclaError
+from mlncla.store import (
+    KnowledgeBase,
+    KnowledgeBaseBusyError,
+    KnowledgeBaseError,
+    KnowledgeBaseFullError,
+    KnowledgeBaseReadOnlyError,
+    StoreHooks,
+    StoreOptions,
+)
+from mlncla.syntax import load_mln, parse_database
+from tests.store.steps import CONFIG, step_texts
+
+
+@pytest.fixture
+def kb_path(tmp_path: Path, zhu2014: Path) -> Path:
+    path = tmp_path / "robot.kb"
+    KnowledgeBase.create(path, load_mln(zhu2014 / "affordance.mln"), CONFIG).close()
+    return path
+
+
+def _files(path: Path) -> dict[str, bytes]:
+    """The bytes of the KB and of any SQLite side file, after every connection closed."""
+    return {p.name: p.read_bytes() for p in sorted(path.parent.glob(path.name + "*"))}
+
+
+def _step(zhu2014: Path) -> str:
+    return next(iter(step_texts(zhu2014, 1, 1)[0].values()))
+
+
+def _full(connection: sqlite3.Connection) -> None:
+    (pages,) = connection.execute("PRAGMA page_count").fetchone()
+    connection.execute(f"PRAGMA max_page_count = {pages}")
+
+
+def _read_only(connection: sqlite3.Connection) -> None:
+    connection.execute("PRAGMA query_only = 1")
+
+
+@pytest.mark.parametrize(
+    ("on_connect", "error", "message", "hint"),
+    [
+        (_full, KnowledgeBaseFullError, "the disk is full", "free some space on the disk"),
+        (_read_only, KnowledgeBaseReadOnlyError, "is read-only", "make .*robot.kb and its folder"),
+    ],
+    ids=["disk-full", "read-only"],
+)
+def test_a_failed_write_is_typed_and_changes_nothing(
+    kb_path: Path,
+    zhu2014: Path,
+    on_connect: Callable[[sqlite3.Connection], None],
+    error: type[KnowledgeBaseError],
+    message: str,
+    hint: str,
+) -> None:
+    before = _files(kb_path)
+    text = _step(zhu2014)
+    with KnowledgeBase.open(kb_path, hooks=StoreHooks(on_connect=on_connect)) as kb:
+        with pytest.raises(error) as raised:
+            kb.learn(databases=[parse_database(text)])
+        assert str(raised.value).startswith(f"{kb_path}: cannot finish writing a learn step: ")
+        assert message in raised.value.message
+        assert raised.value.hint is not None
+
+        assert re.search(hint, raised.value.hint), raised.value.hint
+        assert isinstance(raised.value, MlnclaError) and isinstance(raised.value, OSError)
+        with pytest.raises(error):
+            kb.undo(0)
+        assert kb.step == 0
+    assert _files(kb_path) == before
+
+
+def test_a_locked_knowledge_base_times_out_with_a_typed_error(kb_path: Path, zhu2014: Path) -> None:
+    before = _files(kb_path)
+    holder = sqlite3.connect(kb_path, isolation_level=None)
+    holder.execute("BEGIN IMMEDIATE")
+    try:
+        with KnowledgeBase.open(kb_path, options=StoreOptions(timeout=0.05)) as kb:
+            with pytest.raises(KnowledgeBaseBusyError, match="holds the knowledge base's write"):
+                kb.learn(databases=[parse_database(_step(zhu2014))])
+            assert kb.step == 0  # readers are not blocked by the writer
+    finally:
+        holder.execute("ROLLBACK")
+        holder.close()
+    assert isinstance(KnowledgeBaseBusyError("x"), TimeoutError)
+    assert _files(kb_path) == before
+
+
+def test_a_version_1_file_is_upgraded(kb_path: Path, zhu2014: Path) -> None:
+    with KnowledgeBase.open(kb_path) as kb:
+        kb.learn(databases=[parse_database(_step(zhu2014))])
+        expected = kb.knowledge()
+    connection = sqlite3.connect(kb_path, isolation_level=None)
+    connection.execute("ALTER TABLE steps DROP COLUMN base")
+    connection.execute("UPDATE meta SET value = '1' WHERE key = 'schema_version'")
+    connection.close()
+    with KnowledgeBase.open(kb_path) as kb:
+        assert [e.base for e in kb.history()] == [None, 0]
+        assert kb.knowledge() == expected
+        assert kb.undo(0) == 2
+
+
+def test_a_closed_knowledge_base_says_so(kb_path: Path) -> None:
+    kb = KnowledgeBase.open(kb_path)
+    kb.close()
+    with pytest.raises(KnowledgeBaseError, match=r"robot\.kb is closed"):
+        _ = kb.step
+
+
+def test_bad_options_are_rejected() -> None:
+    with pytest.raises(MlnclaError, match="retries must be >= 0, got -1"):
+        StoreOptions(retries=-1)
+    with pytest.raises(MlnclaError, match="timeout must be >= 0 seconds, got -2"):
+        StoreOptions(timeout=-2)
