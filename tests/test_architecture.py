@@ -1,7 +1,9 @@
 """The folder tree is the architecture: imports between layers point one way only.
 
 A layer may import the layers before it in ``LAYERS`` (and the package root's ``errors``
-and ``version``); ``logic`` stays free of numpy; only ``cli`` and ``experiments`` print.
+and ``version``); ``logic`` stays free of numpy; only ``cli`` and ``experiments`` print;
+FastAPI, uvicorn and pydantic are imported only by ``service`` (which only ``cli/serve``
+imports, when the command runs).
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ LAYERS = [
     "knowledge",
     "store",
     "experiments",
+    "service",
     "cli",
 ]
 ROOT_MODULES = {"errors", "registry", "version"}
@@ -89,3 +92,17 @@ def test_modules_stay_small() -> None:
     for _, path in _modules():
         lines = len(path.read_text().splitlines())
         assert lines <= 800, f"{path.relative_to(SRC)} has {lines} lines"
+
+
+def test_only_the_service_imports_the_web_stack() -> None:
+    web = {"fastapi", "uvicorn", "pydantic", "starlette", "httpx"}
+    offenders = []
+    for layer, path in _modules():
+        if layer == "service":
+            continue
+        for name in _imports(path):
+            if name.split(".")[0] in web:
+                offenders.append(f"{path.relative_to(SRC)} imports {name}")
+            if name.startswith("mlncla.service") and path != SRC / "cli" / "serve.py":
+                offenders.append(f"{path.relative_to(SRC)} imports {name}")
+    assert not offenders, offenders

@@ -14,7 +14,7 @@ __all__ = ["build_parser", "main"]
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from mlncla.cli import check, experiment, infer, kb, learn, learn_structure
+    from mlncla.cli import check, experiment, infer, kb, learn, learn_structure, serve
 
     parser = argparse.ArgumentParser(
         prog="mlncla",
@@ -27,6 +27,7 @@ def build_parser() -> argparse.ArgumentParser:
     learn.register(commands)
     learn_structure.register(commands)
     kb.register(commands)
+    serve.register(commands)
     experiment.register(commands)
     return parser
 
