@@ -9,9 +9,21 @@ from hypothesis import strategies as st
 
 from mlncla.grounding import find_components, ground
 from mlncla.grounding.reference import enumerate_marginals
-from mlncla.inference import SamplerOptions, infer
-from mlncla.inference.algorithms import run_gibbs, run_mcsat
+from mlncla.inference import infer
+from mlncla.inference.gibbs import gibbs_sweeps
+from mlncla.inference.mcsat import mcsat_iterations, walk_probability
 from mlncla.inference.reference import gibbs_twin, mcsat_twin
+from mlncla.inference.state import (
+    CNT,
+    REQ,
+    RNG,
+    X,
+    kernel_arrays,
+    new_state,
+    recount,
+    reset_requirements,
+    seed_state,
+)
 from mlncla.inference.subnetwork import LocalNetwork, select_components
 from mlncla.model import Evidence
 from mlncla.syntax import parse_database, parse_mln
@@ -41,24 +53,96 @@ def _local() -> LocalNetwork:
     return select_components(network, components, np.arange(components.count), network.mln.weights)
 
 
-@pytest.mark.parametrize("seed", [0, 7])
-def test_mcsat_kernel_equals_pure_python_twin(seed: int) -> None:
-    local = _local()
-    assert local.n_blocks > 0 and local.n_factors > 0
-    options = SamplerOptions(samples=40, burn_in=5, seed=seed, walk_steps=9)
-    compiled = run_mcsat(local, options)
-    chain = mcsat_twin(local, samples=40, burn_in=5, seed=seed, walk_steps=9)
-    np.testing.assert_array_equal(compiled.marginals, chain.mean(axis=0))
-    np.testing.assert_array_equal(compiled.state, chain[-1])
+HARD = """item = {I1, I2, I3}
+A(item)
+B(item)
+C(item)
+A(x) <=> B(x).
+A(x) v C(x).
+1.2 A(x)
+-0.7 B(x) ^ C(x)
+2.5 C(x) => !A(x)
+"""
+
+
+def _local_of(text: str, database: str, query: list[str]) -> LocalNetwork:
+    mln = parse_mln(text)
+    evidence = Evidence.from_databases(mln.signature, [parse_database(database)], query=query)
+    network = ground(mln, evidence)
+    components = find_components(network)
+    return select_components(network, components, np.arange(components.count), network.mln.weights)
+
+
+def _local() -> LocalNetwork:
+    return _local_of(SMOKERS, FRIENDS, ["Smokes", "Cancer", "Die"])
+
+
+def _start(local: LocalNetwork, seed: int):  # type: ignore[no-untyped-def]
+    """Kernel state at a random world (blocks respected) and its random state."""
+    rng = np.random.default_rng(seed)
+    x = rng.integers(0, 2, local.n_variables).astype(np.int8)
+    for b in range(local.n_blocks):
+        members = local.block_variables[local.block_ptr[b] : local.block_ptr[b + 1]]
+        x[members] = 0
+        x[rng.choice(members)] = 1
+    static = kernel_arrays(local)
+    dynamic = new_state(static, seed_state(seed))
+    dynamic[X][:] = x
+    recount(static, dynamic)
+    return static, dynamic, x, int(dynamic[RNG][0])
+
+
+@pytest.mark.parametrize("gibbs", [False, True])
+@pytest.mark.parametrize(("model", "seed"), [("smokers", 0), ("smokers", 7), ("hard", 3)])
+def test_mcsat_kernel_equals_pure_python_twin(model: str, seed: int, gibbs: bool) -> None:
+    local = _local() if model == "smokers" else _local_of(HARD, "", ["A", "B", "C"])
+    assert local.n_factors > 0 and (local.n_blocks > 0 or local.factor_hard.any())
+    static, dynamic, x, rng_state = _start(local, seed)
+    iterations, visits, temperature = 25, 9, 0.4
+    states = np.zeros((iterations, local.n_variables), dtype=np.int8)
+    log_odds = np.zeros((iterations, local.n_variables))
+    failures = mcsat_iterations(
+        static, dynamic, states, log_odds, visits, 0.5, temperature, 50, gibbs
+    )
+    twin_states, twin_log_odds, twin_failures = mcsat_twin(
+        local,
+        x,
+        rng_state,
+        iterations=iterations,
+        visits=visits,
+        p_walk=0.5,
+        temperature=temperature,
+        max_excursion=50,
+        gibbs=gibbs,
+    )
+    np.testing.assert_array_equal(states, twin_states)
+    np.testing.assert_allclose(log_odds, twin_log_odds, rtol=1e-9, atol=1e-9)
+    assert failures == twin_failures
+    assert len(np.unique(states, axis=0)) > 2  # the chain moves
 
 
 @pytest.mark.parametrize("seed", [1, 5])
 def test_gibbs_kernel_equals_pure_python_twin(seed: int) -> None:
     local = _local()
-    compiled = run_gibbs(local, SamplerOptions(samples=40, burn_in=5, seed=seed))
-    chain = gibbs_twin(local, samples=40, burn_in=5, seed=seed)
-    np.testing.assert_array_equal(compiled.marginals, chain.mean(axis=0))
-    np.testing.assert_array_equal(compiled.state, chain[-1])
+    static, dynamic, x, rng_state = _start(local, seed)
+    states = np.zeros((30, local.n_variables), dtype=np.int8)
+    log_odds = np.zeros((30, local.n_variables))
+    gibbs_sweeps(static, dynamic, states, log_odds)
+    twin_states, twin_log_odds = gibbs_twin(local, x, rng_state, iterations=30)
+    np.testing.assert_array_equal(states, twin_states)
+    np.testing.assert_allclose(log_odds, twin_log_odds, rtol=1e-9, atol=1e-9)
+
+
+def test_walk_probability_sums_to_one_over_the_proposals() -> None:
+    # The WalkSAT proposal's distribution over variables, as the Metropolis correction
+    # computes it, must be a distribution: summed over all variables it is 1.
+    local = _local_of(HARD, "", ["A", "B", "C"])
+    static, dynamic, _, _ = _start(local, 2)
+    dynamic[REQ][:] = 1
+    reset_requirements(static, dynamic)
+    assert dynamic[CNT][0] > 0
+    total = sum(walk_probability(v, static, dynamic) for v in range(local.n_variables))
+    assert total == pytest.approx(1.0, abs=1e-12)
 
 
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])

@@ -1,13 +1,21 @@
 """The inference driver: ground, split into components, solve each, assemble the answer.
 
 ``method="auto"`` solves every component with at most ``exact_max_atoms`` unknown atoms
-exactly (enumeration) and the rest with MC-SAT; ``"exact"``, ``"mcsat"`` and ``"gibbs"`` use
-one algorithm for every component; ``"map"`` returns the most probable state (exact
+exactly (enumeration); a larger one by Gibbs sampling if it has no hard and no
+near-deterministic factor (|w| < ``NEAR_DETERMINISTIC_WEIGHT``), by MC-SAT otherwise.
+``"exact"`` enumerates every component; ``"mcsat"`` and ``"gibbs"`` sample every component
+(also the small ones) with one algorithm; ``"map"`` returns the most probable state (exact
 argmax on small components, MaxWalkSAT on the others).
+
+Samplers run ``chains`` chains (seeds derived from ``seed``; ``samples`` kept in total) and
+report Rao-Blackwellised marginals, their effective sample sizes and split-R-hat; a
+component whose R-hat exceeds ``RHAT_LIMIT`` is named in ``Diagnostics.warnings`` (and
+logged).
 """
 
 from __future__ import annotations
 
+import logging
 import time
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
@@ -16,7 +24,13 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mlncla.errors import HardConstraintError, InferenceError
-from mlncla.grounding import GroundingOptions, GroundNetwork, find_components, ground
+from mlncla.grounding import (
+    Components,
+    GroundingOptions,
+    GroundNetwork,
+    find_components,
+    ground,
+)
 from mlncla.inference.algorithms import ALGORITHMS, LocalSolution, SamplerOptions
 from mlncla.inference.exact import solve_exact
 from mlncla.inference.result import Diagnostics, InferenceResult
@@ -30,6 +44,18 @@ __all__ = ["InferenceOptions", "infer"]
 
 METHODS = ("auto", "exact", "mcsat", "gibbs", "map")
 
+# ``auto`` samples a component by Gibbs unless it has a hard factor or one with |w| at
+# least this. A single-site Gibbs flip against a factor of weight w is taken with
+# probability about e^-w: at |w| = 5 that is 1 in 150 sweeps, so a variable is still
+# resampled several times within a default run of 1000 sweeps, and Gibbs (cheaper per
+# sweep, and on weakly coupled models mixing better) is accurate; above it the chain
+# can freeze, which is what MC-SAT's slice moves are for (Poon & Domingos 2006, sec. 5).
+NEAR_DETERMINISTIC_WEIGHT = 5.0
+# Split-R-hat above this flags a sampled component as not converged (Gelman et al.).
+RHAT_LIMIT = 1.1
+
+logger = logging.getLogger(__name__)
+
 
 @dataclass(frozen=True, kw_only=True)
 class InferenceOptions:
@@ -40,6 +66,7 @@ class InferenceOptions:
     samples: int = 1000
     burn_in: int = 100
     seed: int | None = None
+    chains: int = 4
     grounding: GroundingOptions | None = None
 
     def __post_init__(self) -> None:
@@ -53,6 +80,11 @@ class InferenceOptions:
         if self.samples < 1 or self.burn_in < 0:
             raise InferenceError(
                 f"samples must be >= 1 and burn_in >= 0 (got {self.samples}, {self.burn_in})"
+            )
+        if not 1 <= self.chains <= 64:
+            raise InferenceError(
+                f"chains must be in 1..64, got {self.chains}",
+                hint="2 to 4 chains are enough for split-R-hat",
             )
 
 
@@ -81,6 +113,7 @@ def infer(
     samples: int = 1000,
     burn_in: int = 100,
     seed: int | None = None,
+    chains: int = 4,
     weights: NDArray[np.float64] | None = None,
     grounding: GroundingOptions | None = None,
     progress: Callable[[int, int], None] | None = None,
@@ -100,7 +133,11 @@ def infer(
     exact_max_atoms
         Components with at most this many unknown atoms are enumerated (``auto``, ``map``).
     samples, burn_in, seed
-        For sampling; the same seed gives identical output.
+        For sampling: ``samples`` kept in total over the chains, ``burn_in`` per chain;
+        the same seed gives identical output.
+    chains
+        Independent chains per sampled group of components (split-R-hat needs one or
+        more; 4 by default).
     progress
         Called as ``progress(done, total)`` while sampling.
 
@@ -124,6 +161,7 @@ def infer(
         samples=samples,
         burn_in=burn_in,
         seed=seed,
+        chains=chains,
         grounding=grounding,
     )
     started = time.perf_counter()
@@ -164,9 +202,12 @@ def infer(
     else:
         exact_mask = np.zeros(len(needed), dtype=bool)
 
-    probability = np.full(len(components.variables), np.nan)
-    state = np.zeros(len(components.variables), dtype=np.int8)
-    n_eff = np.full(len(components.variables), np.inf)
+    n_all = len(components.variables)
+    probability = np.full(n_all, np.nan)
+    log_odds = np.full(n_all, np.nan)
+    state = np.zeros(n_all, dtype=np.int8)
+    n_eff = np.full(n_all, np.inf)
+    rhat = np.full(n_all, np.nan)
     unsatisfied = 0
     if exact_mask.any():
         local = select_components(network, components, needed[exact_mask], w)
@@ -175,24 +216,34 @@ def infer(
             raise _infeasible(network, local, solution.feasible)
         probability[local.variables] = solution.marginals
         state[local.variables] = solution.map_state
+        with np.errstate(divide="ignore"):
+            log_odds[local.variables] = np.log(solution.marginals) - np.log1p(-solution.marginals)
     sampled = needed[~exact_mask]
-    if len(sampled):
-        local = select_components(network, components, sampled, w)
-        name = (
-            "maxwalksat"
-            if options.method == "map"
-            else ("mcsat" if options.method in ("auto", "exact") else options.method)
-        )
-        algorithm = ALGORITHMS.get(name)
+    groups = _sampler_groups(options.method, network, components, sampled, w)
+    warnings: list[str] = []
+    for k, (name, group) in enumerate(groups):
+        local = select_components(network, components, group, w)
         sampler_options = SamplerOptions(
-            samples=options.samples, burn_in=options.burn_in, seed=options.seed
+            samples=options.samples,
+            burn_in=options.burn_in,
+            seed=_group_seed(options.seed, k),
+            chains=1 if name == "maxwalksat" else options.chains,
+            keep_chain=False,
+            start_map=True,
         )
-        result: LocalSolution = algorithm(local, sampler_options, progress)
+        result: LocalSolution = ALGORITHMS.get(name)(local, sampler_options, progress)
         probability[local.variables] = result.marginals
         state[local.variables] = result.state
         n_eff[local.variables] = result.effective_samples
-        unsatisfied = result.unsatisfied_hard
+        if result.log_odds is not None:
+            log_odds[local.variables] = result.log_odds
+        unsatisfied += result.unsatisfied_hard
+        if result.rhat is not None:
+            rhat[local.variables] = result.rhat
+            warnings += _convergence_warnings(evidence, components, local, result, name)
 
+    for message in warnings:
+        logger.warning(message)
     is_map = options.method == "map"
     diagnostics = Diagnostics(
         method=options.method,
@@ -208,6 +259,10 @@ def infer(
         burn_in=0 if is_map or not len(sampled) else options.burn_in,
         unsatisfied_hard=unsatisfied,
         effective_samples=n_eff[query_vars],
+        chains=0 if is_map or not len(sampled) else options.chains,
+        samplers={name: len(group) for name, group in groups},
+        rhat=rhat[query_vars],
+        warnings=tuple(warnings),
     )
     return InferenceResult(
         index=index,
@@ -219,7 +274,73 @@ def infer(
         network=network,
         components=components,
         weights=w,
+        log_odds=None if is_map else log_odds[query_vars],
     )
+
+
+def near_deterministic(
+    network: GroundNetwork, components: Components, w: NDArray[np.float64]
+) -> NDArray[np.bool_]:
+    """Per component: has it a hard factor or one with |w| >= NEAR_DETERMINISTIC_WEIGHT?"""
+    flagged = network.factor_hard | (np.abs(network.factor_weights(w)) >= NEAR_DETERMINISTIC_WEIGHT)
+    owner = components.component_of_factor
+    out = np.zeros(components.count, dtype=bool)
+    out[owner[flagged & (owner >= 0)]] = True
+    return out
+
+
+def _sampler_groups(
+    method: str,
+    network: GroundNetwork,
+    components: Components,
+    sampled: NDArray[np.int64],
+    w: NDArray[np.float64],
+) -> list[tuple[str, NDArray[np.int64]]]:
+    """Which algorithm solves which of the sampled components."""
+    if not len(sampled):
+        return []
+    if method == "map":
+        return [("maxwalksat", sampled)]
+    if method in ("gibbs", "mcsat"):
+        return [(method, sampled)]
+    if method == "exact":
+        return [("mcsat", sampled)]
+    hard = near_deterministic(network, components, w)[sampled]
+    groups = [("gibbs", sampled[~hard]), ("mcsat", sampled[hard])]
+    return [(name, group) for name, group in groups if len(group)]
+
+
+def _group_seed(seed: int | None, k: int) -> int | None:
+    if seed is None:
+        return None
+    return int(np.random.SeedSequence([seed, k]).generate_state(1, dtype=np.uint64)[0] >> 1)
+
+
+def _convergence_warnings(
+    evidence: Evidence,
+    components: Components,
+    local: LocalNetwork,
+    result: LocalSolution,
+    name: str,
+) -> list[str]:
+    assert result.rhat is not None
+    worst = np.full(local.n_components, 1.0)
+    np.maximum.at(worst, local.component, np.nan_to_num(result.rhat, nan=1.0))
+    messages = []
+    for c in np.flatnonzero(worst > RHAT_LIMIT):
+        members = np.flatnonzero(local.component == c)
+        atom = int(components.variables[local.variables[members[np.argmax(result.rhat[members])]]])
+        messages.append(
+            f"{name}: a component of {len(members)} atoms has not converged (split R-hat "
+            f"{worst[c]:.2f} > {RHAT_LIMIT} at {evidence.index.format_atom(atom)}); its "
+            "marginals may be wrong: raise samples and burn_in, or use another method"
+        )
+    if result.failures:
+        messages.append(
+            f"{name}: {result.failures} sampling steps could not keep every constraint "
+            "(a SampleSAT walk was cut short); the marginals may be biased"
+        )
+    return messages
 
 
 def _infeasible(

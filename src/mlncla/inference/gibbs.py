@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from mlncla.inference.conditionals import conditional_log_odds
 from mlncla.inference.state import (
     BPTR,
     BTRUE,
@@ -25,7 +26,7 @@ from mlncla.inference.state import (
     next_uniform,
 )
 
-__all__ = ["gibbs_sweeps"]
+__all__ = ["gibbs_sweep", "gibbs_sweeps"]
 
 
 @njit(cache=True)
@@ -64,29 +65,38 @@ def _resample_block(b, S, D):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
-def gibbs_sweeps(S, D, chain, first_row):  # type: ignore[no-untyped-def]
-    """One sweep per chain row from ``first_row`` on; each row gets the world after it."""
+def gibbs_sweep(S, D):  # type: ignore[no-untyped-def]
+    """Resample every variable (blocks as a whole) once, in index order."""
     n_var = len(D[X])
     vblk, bptr, bvar = S[VBLK], S[BPTR], S[BVAR]
-    for row in range(first_row, len(chain)):
-        for v in range(n_var):
-            b = vblk[v]
-            if b >= 0:
-                if bvar[bptr[b]] == v:
-                    _resample_block(b, S, D)
-                continue
-            score_before = D[SCORE][0]
-            hard_before = D[CNT][1]
+    for v in range(n_var):
+        b = vblk[v]
+        if b >= 0:
+            if bvar[bptr[b]] == v:
+                _resample_block(b, S, D)
+            continue
+        score_before = D[SCORE][0]
+        hard_before = D[CNT][1]
+        flip(v, S, D)
+        hard_after = D[CNT][1]
+        if hard_after > hard_before:
             flip(v, S, D)
-            hard_after = D[CNT][1]
-            if hard_after > hard_before:
-                flip(v, S, D)
-                continue
-            if hard_after < hard_before:
-                continue
-            delta = D[SCORE][0] - score_before
-            keep = 1.0 / (1.0 + np.exp(-delta))
-            if next_uniform(D[RNG]) >= keep:
-                flip(v, S, D)
-        chain[row, :] = D[X]
+            continue
+        if hard_after < hard_before:
+            continue
+        delta = D[SCORE][0] - score_before
+        keep = 1.0 / (1.0 + np.exp(-delta))
+        if next_uniform(D[RNG]) >= keep:
+            flip(v, S, D)
+
+
+@njit(cache=True)
+def gibbs_sweeps(S, D, states, log_odds):  # type: ignore[no-untyped-def]
+    """One sweep per row of ``states``; each row gets the world after it and, if
+    ``log_odds`` has columns, every variable's conditional log-odds in it."""
+    for row in range(len(states)):
+        gibbs_sweep(S, D)
+        states[row, :] = D[X]
+        if log_odds.shape[1]:
+            conditional_log_odds(S, D, log_odds[row])
     return 0

@@ -1,9 +1,12 @@
-"""Pure-Python twins of the MC-SAT and Gibbs kernels, for tests.
+"""Pure-Python twins of the MC-SAT (SampleSAT) and Gibbs kernels, for tests.
 
 They make the same random draws in the same order as the compiled kernels, but keep no
-incremental counts: every factor's truth is recomputed from the world when needed. Given a
-seed, twin and kernel must produce identical chains. Only networks without hard factors
-are supported (the kernels' initial WalkSAT then draws nothing).
+incremental counts: a factor's truth, the soft score and the hard count are recomputed
+from the world whenever needed. The one piece of order-dependent bookkeeping the kernels'
+random choices depend on -- the list of broken constraints WalkSAT draws from, appended to
+and removed from by swapping in the last entry -- is mirrored event for event. Given the
+same initial world and random state, twin and kernel produce identical chains (and
+conditional log-odds equal to rounding).
 """
 
 from __future__ import annotations
@@ -22,8 +25,8 @@ _MASK = (1 << 64) - 1
 
 
 class SplitMix64:
-    def __init__(self, seed: int | None) -> None:
-        self.state = int(seed_state(seed)[0])
+    def __init__(self, seed: int | None = None, *, state: int | None = None) -> None:
+        self.state = int(seed_state(seed)[0]) if state is None else int(state)
 
     def uniform(self) -> float:
         self.state = (self.state + 0x9E3779B97F4A7C15) & _MASK
@@ -38,12 +41,10 @@ class SplitMix64:
 
 
 class _World:
-    def __init__(self, local: LocalNetwork, rng: SplitMix64) -> None:
-        if local.factor_hard.any():
-            raise ValueError("the twins support networks without hard factors only")
+    def __init__(self, local: LocalNetwork, x: NDArray[np.int8], rng: SplitMix64) -> None:
         self.local = local
         self.rng = rng
-        self.x = [0] * local.n_variables
+        self.x = [int(v) for v in x]
         self.block_of = [-1] * local.n_variables
         self.blocks = [
             [int(v) for v in local.block_variables[local.block_ptr[b] : local.block_ptr[b + 1]]]
@@ -52,30 +53,83 @@ class _World:
         for b, members in enumerate(self.blocks):
             for v in members:
                 self.block_of[v] = b
+        fcp, clp = local.factor_clause_ptr, local.clause_literal_ptr
+        self.clauses = [list(range(fcp[f], fcp[f + 1])) for f in range(local.n_factors)]
+        self.literals = [list(range(clp[c], clp[c + 1])) for c in range(len(clp) - 1)]
+        self.clause_factor = [f for f in range(local.n_factors) for _ in self.clauses[f]]
+        self.literal_clause = [c for c in range(len(clp) - 1) for _ in self.literals[c]]
+        self.occurrences: list[list[int]] = [[] for _ in range(local.n_variables)]
+        for lit, v in enumerate(local.literal_variable):
+            self.occurrences[int(v)].append(lit)
+        self.required = [0] * local.n_factors
+        self.broken: list[int] = []
+
+    # truth, recomputed
+    def literal_true(self, lit: int, x: list[int] | None = None) -> bool:
+        x = self.x if x is None else x
+        v = int(self.local.literal_variable[lit])
+        return (x[v] == 1) == bool(self.local.literal_positive[lit])
+
+    def n_true(self, c: int) -> int:
+        return sum(self.literal_true(lit) for lit in self.literals[c])
 
     def value(self, f: int) -> bool:
-        local = self.local
-        for c in range(local.factor_clause_ptr[f], local.factor_clause_ptr[f + 1]):
-            lits = range(local.clause_literal_ptr[c], local.clause_literal_ptr[c + 1])
-            if not any(
-                (self.x[local.literal_variable[i]] == 1) == bool(local.literal_positive[i])
-                for i in lits
-            ):
-                return False
-        return True
+        return all(self.n_true(c) > 0 for c in self.clauses[f])
 
     def score(self) -> float:
+        w = self.local.factor_weight
+        hard = self.local.factor_hard
         return sum(
-            float(self.local.factor_weight[f]) for f in range(self.local.n_factors) if self.value(f)
+            float(w[f]) for f in range(self.local.n_factors) if not hard[f] and self.value(f)
         )
 
-    def randomise(self) -> None:
-        for v in range(len(self.x)):
-            self.x[v] = 1 if self.rng.uniform() < 0.5 else 0
-        for members in self.blocks:
-            for v in members:
-                self.x[v] = 0
-            self.x[members[self.rng.index(len(members))]] = 1
+    def hard_false(self) -> int:
+        hard = self.local.factor_hard
+        return sum(1 for f in range(self.local.n_factors) if hard[f] and not self.value(f))
+
+    def violates(self, f: int) -> bool:
+        r = self.required[f]
+        return r != 0 and (r == 1) != self.value(f)
+
+    # the broken list, as the kernel keeps it
+    def _set_violation(self, f: int, violated: bool) -> None:
+        if violated and f not in self.broken:
+            self.broken.append(f)
+        elif not violated and f in self.broken:
+            slot = self.broken.index(f)
+            last = self.broken.pop()
+            if last != f:
+                self.broken[slot] = last
+
+    def reset_broken(self) -> None:
+        self.broken = [f for f in range(self.local.n_factors) if self.violates(f)]
+
+    def flip(self, v: int) -> None:
+        # Replays the kernel's per-literal events: a factor whose truth changes while the
+        # literals of v are processed one by one enters or leaves the broken list then.
+        old = list(self.x)
+        new = list(self.x)
+        new[v] = 1 - new[v]
+        done: set[int] = set()
+        for lit in self.occurrences[v]:
+            c = self.literal_clause[lit]
+            f = self.clause_factor[c]
+
+            def factor_value(processed: set[int], f: int = f) -> bool:
+                return all(
+                    any(
+                        self.literal_true(k, new if k in processed else old)
+                        for k in self.literals[cc]
+                    )
+                    for cc in self.clauses[f]
+                )
+
+            before = factor_value(done)
+            done.add(lit)
+            after = factor_value(done)
+            if before != after and self.required[f] != 0:
+                self._set_violation(f, (self.required[f] == 1) != after)
+        self.x = new
 
     def true_member(self, b: int) -> int:
         return next(v for v in self.blocks[b] if self.x[v] == 1)
@@ -83,7 +137,7 @@ class _World:
     def move(self, v: int) -> int:
         b = self.block_of[v]
         if b < 0:
-            self.x[v] ^= 1
+            self.flip(v)
             return -1
         members = self.blocks[b]
         if self.x[v] == 0:
@@ -94,83 +148,243 @@ class _World:
             partner = members[self.rng.index(len(members) - 1)]
             if partner == v:
                 partner = members[-1]
-        self.x[v] ^= 1
-        self.x[partner] ^= 1
+        self.flip(v)
+        self.flip(partner)
         return partner
 
     def undo(self, v: int, partner: int) -> None:
         if partner == -2:
             return
-        self.x[v] ^= 1
+        self.flip(v)
         if partner >= 0:
-            self.x[partner] ^= 1
+            self.flip(partner)
+
+    def randomise(self) -> None:
+        for v in range(len(self.x)):
+            self.x[v] = 1 if self.rng.uniform() < 0.5 else 0
+        for members in self.blocks:
+            for v in members:
+                self.x[v] = 0
+            self.x[members[self.rng.index(len(members))]] = 1
+
+    # conditionals, naively
+    def log_odds(self) -> list[float]:
+        out = [0.0] * len(self.x)
+        for v in range(len(self.x)):
+            b = self.block_of[v]
+            if b >= 0:
+                if self.blocks[b][0] == v:
+                    self._block_log_odds(b, out)
+                continue
+            values = []
+            for value in (1, 0):
+                saved = self.x[v]
+                self.x[v] = value
+                values.append((self.hard_false(), self.score()))
+                self.x[v] = saved
+            (h1, s1), (h0, s0) = values
+            out[v] = (math.inf if h1 < h0 else -math.inf) if h1 != h0 else s1 - s0
+        return out
+
+    def _block_log_odds(self, b: int, out: list[float]) -> None:
+        saved = list(self.x)
+        options = []
+        for u in self.blocks[b]:
+            for m in self.blocks[b]:
+                self.x[m] = 1 if m == u else 0
+            options.append((self.hard_false(), self.score()))
+        self.x = saved
+        fewest = min(h for h, _ in options)
+        top = max(s for h, s in options if h == fewest)
+        weights = [math.exp(s - top) if h == fewest else 0.0 for h, s in options]
+        total = sum(weights)
+        for u, mine in zip(self.blocks[b], weights, strict=True):
+            rest = total - mine
+            if mine == 0.0:
+                out[u] = -math.inf
+            else:
+                out[u] = math.inf if rest <= 0.0 else math.log(mine) - math.log(rest)
+
+    # Gibbs
+    def gibbs_sweep(self) -> None:
+        for v in range(len(self.x)):
+            b = self.block_of[v]
+            if b >= 0:
+                if self.blocks[b][0] == v:
+                    self._resample_block(b)
+                continue
+            score_before, hard_before = self.score(), self.hard_false()
+            self.flip(v)
+            hard_after = self.hard_false()
+            if hard_after > hard_before:
+                self.flip(v)
+                continue
+            if hard_after < hard_before:
+                continue
+            delta = self.score() - score_before
+            if self.rng.uniform() >= 1.0 / (1.0 + math.exp(-delta)):
+                self.flip(v)
+
+    def _resample_block(self, b: int) -> None:
+        options = []
+        for u in self.blocks[b]:
+            if self.x[u] == 0:
+                self.move(u)
+            options.append((self.hard_false(), self.score()))
+        fewest = min(h for h, _ in options)
+        top = max(s for h, s in options if h == fewest)
+        total = sum(math.exp(s - top) for h, s in options if h == fewest)
+        draw = self.rng.uniform() * total
+        chosen = len(options) - 1
+        for k, (h, s) in enumerate(options):
+            if h == fewest:
+                draw -= math.exp(s - top)
+                if draw < 0:
+                    chosen = k
+                    break
+        u = self.blocks[b][chosen]
+        if self.x[u] == 0:
+            self.move(u)
+
+    # MC-SAT
+    def select_requirements(self) -> None:
+        local = self.local
+        for f in range(local.n_factors):
+            if local.factor_hard[f]:
+                self.required[f] = 1
+                continue
+            w = float(local.factor_weight[f])
+            value = self.value(f)
+            self.required[f] = 0
+            if w > 0 and value:
+                self.required[f] = 1 if self.rng.uniform() < -math.expm1(-w) else 0
+            elif w < 0 and not value:
+                self.required[f] = 2 if self.rng.uniform() < -math.expm1(w) else 0
+        self.reset_broken()
+
+    def walk_probability(self, v: int) -> float:
+        if not self.broken:
+            return 0.0
+        total = 0.0
+        for lit in self.occurrences[v]:
+            c = self.literal_clause[lit]
+            f = self.clause_factor[c]
+            if f not in self.broken:
+                continue
+            n_clauses = len(self.clauses[f])
+            if self.required[f] == 1:
+                if self.n_true(c) != 0:
+                    continue
+                n_false = sum(1 for cc in self.clauses[f] if self.n_true(cc) == 0)
+                total += 1.0 / (n_false * len(self.literals[c]))
+            elif self.literal_true(lit):
+                total += 1.0 / (n_clauses * self.n_true(c))
+        return total / len(self.broken)
+
+    def walk_proposal(self) -> int:
+        f = self.broken[self.rng.index(len(self.broken))]
+        lvar = self.local.literal_variable
+        if self.required[f] == 1:
+            false = [c for c in self.clauses[f] if self.n_true(c) == 0]
+            c = false[self.rng.index(len(false))]
+            return int(lvar[self.literals[c][self.rng.index(len(self.literals[c]))]])
+        c = self.clauses[f][self.rng.index(len(self.clauses[f]))]
+        true = [lit for lit in self.literals[c] if self.literal_true(lit)]
+        return int(lvar[true[self.rng.index(len(true))]])
+
+    def samplesat(self, visits: int, p_walk: float, temperature: float, cap: int) -> int:
+        n_var = len(self.x)
+        seen = outside = failed = 0
+        trail: list[tuple[int, int]] = []
+        while seen < visits:
+            broken = len(self.broken)
+            a_before = p_walk if broken > 0 else 0.0
+            if self.rng.uniform() < a_before:
+                v = self.walk_proposal()
+                if self.block_of[v] >= 0:
+                    v = -1
+            else:
+                v = self.rng.index(n_var)
+            u = self.rng.uniform()
+            if v >= 0:
+                in_block = self.block_of[v] >= 0
+                q_forward = 0.0
+                if not in_block:
+                    q_forward = a_before * self.walk_probability(v) + (1.0 - a_before) / n_var
+                partner = self.move(v)
+                if partner != -2:
+                    after = len(self.broken)
+                    a_after = p_walk if after > 0 else 0.0
+                    if in_block:
+                        ratio = (1.0 - a_after) / (1.0 - a_before)
+                    else:
+                        q_reverse = a_after * self.walk_probability(v) + (1.0 - a_after) / n_var
+                        ratio = q_reverse / q_forward
+                    if not u < ratio * math.exp(-(after - broken) / temperature):
+                        self.undo(v, partner)
+                    elif self.broken:
+                        trail.append((v, partner))
+            if not self.broken:
+                seen += 1
+                trail = []
+                outside = 0
+            else:
+                outside += 1
+                if outside >= cap:
+                    for v, partner in reversed(trail):
+                        self.undo(v, partner)
+                    trail = []
+                    outside = 0
+                    failed = 1
+                    seen += 1
+        return failed
 
 
 def mcsat_twin(
-    local: LocalNetwork, *, samples: int, burn_in: int, seed: int | None, walk_steps: int
-) -> NDArray[np.int8]:
-    """The (samples x variables) chain of MC-SAT, naively."""
-    world = _World(local, SplitMix64(seed))
-    world.randomise()
-    rows = []
-    n_var = local.n_variables
-    for iteration in range(burn_in + samples):
-        required: list[tuple[int, bool]] = []
-        for f in range(local.n_factors):
-            w = float(local.factor_weight[f])
-            value = world.value(f)
-            if w > 0 and value:
-                if world.rng.uniform() < -math.expm1(-w):
-                    required.append((f, True))
-            elif w < 0 and not value and world.rng.uniform() < -math.expm1(w):
-                required.append((f, False))
-        for _ in range(walk_steps):
-            v = world.rng.index(n_var)
-            if world.rng.uniform() < 0.5:
-                continue
-            partner = world.move(v)
-            if any(world.value(f) != want for f, want in required):
-                world.undo(v, partner)
-        if iteration >= burn_in:
-            rows.append(list(world.x))
-    return np.array(rows, dtype=np.int8).reshape(samples, n_var)
+    local: LocalNetwork,
+    x: NDArray[np.int8],
+    rng_state: int,
+    *,
+    iterations: int,
+    visits: int,
+    p_walk: float,
+    temperature: float,
+    max_excursion: int,
+    gibbs: bool,
+) -> tuple[NDArray[np.int8], NDArray[np.float64], int]:
+    """MC-SAT from world ``x``: the (iterations x variables) worlds, log-odds, failures."""
+    world = _World(local, x, SplitMix64(state=rng_state))
+    states, log_odds = [], []
+    failures = 0
+    for _ in range(iterations):
+        world.select_requirements()
+        broken = 1 if world.broken else 0
+        failed = world.samplesat(visits, p_walk, temperature, max_excursion)
+        failures += max(broken, failed)
+        if gibbs:
+            world.gibbs_sweep()
+        states.append(list(world.x))
+        log_odds.append(world.log_odds())
+    shape = (iterations, local.n_variables)
+    return (
+        np.array(states, dtype=np.int8).reshape(shape),
+        np.array(log_odds, dtype=np.float64).reshape(shape),
+        failures,
+    )
 
 
 def gibbs_twin(
-    local: LocalNetwork, *, samples: int, burn_in: int, seed: int | None
-) -> NDArray[np.int8]:
-    """The (samples x variables) chain of Gibbs sampling, naively."""
-    world = _World(local, SplitMix64(seed))
-    world.randomise()
-    rows = []
-    for iteration in range(burn_in + samples):
-        for v in range(local.n_variables):
-            b = world.block_of[v]
-            if b >= 0:
-                if world.blocks[b][0] == v:
-                    scores = []
-                    for u in world.blocks[b]:
-                        if world.x[u] == 0:
-                            world.move(u)
-                        scores.append(world.score())
-                    top = max(scores)
-                    total = sum(math.exp(s - top) for s in scores)
-                    draw = world.rng.uniform() * total
-                    chosen = len(scores) - 1
-                    for k, s in enumerate(scores):
-                        draw -= math.exp(s - top)
-                        if draw < 0:
-                            chosen = k
-                            break
-                    u = world.blocks[b][chosen]
-                    if world.x[u] == 0:
-                        world.move(u)
-                continue
-            before = world.score()
-            world.x[v] ^= 1
-            delta = world.score() - before
-            if world.rng.uniform() >= 1.0 / (1.0 + math.exp(-delta)):
-                world.x[v] ^= 1
-        if iteration >= burn_in:
-            rows.append(list(world.x))
-    return np.array(rows, dtype=np.int8).reshape(samples, local.n_variables)
+    local: LocalNetwork, x: NDArray[np.int8], rng_state: int, *, iterations: int
+) -> tuple[NDArray[np.int8], NDArray[np.float64]]:
+    """Gibbs sweeps from world ``x``: the (iterations x variables) worlds and log-odds."""
+    world = _World(local, x, SplitMix64(state=rng_state))
+    states, log_odds = [], []
+    for _ in range(iterations):
+        world.gibbs_sweep()
+        states.append(list(world.x))
+        log_odds.append(world.log_odds())
+    shape = (iterations, local.n_variables)
+    return (
+        np.array(states, dtype=np.int8).reshape(shape),
+        np.array(log_odds, dtype=np.float64).reshape(shape),
+    )

@@ -19,8 +19,11 @@ class Diagnostics:
     """How the answer was obtained.
 
     ``effective_samples`` holds, per query atom, the effective sample size of its sampled
-    marginal (``inf`` for atoms solved exactly). ``unsatisfied_hard`` counts hard ground
-    formulas false in the final (or MAP) state of sampled components.
+    marginal (``inf`` for atoms solved exactly) and ``rhat`` its split-R-hat over the
+    chains (``nan`` for atoms solved exactly). ``samplers`` maps each algorithm used on
+    sampled components to how many components it solved. ``warnings`` names components
+    that have not converged. ``unsatisfied_hard`` counts hard ground formulas false in the
+    final (or MAP) state of sampled components.
     """
 
     method: str
@@ -36,11 +39,19 @@ class Diagnostics:
     burn_in: int = 0
     unsatisfied_hard: int = 0
     effective_samples: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))
+    chains: int = 0
+    samplers: dict[str, int] = field(default_factory=dict)
+    rhat: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))
+    warnings: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True, eq=False)
 class InferenceResult:
-    """Marginals (or a MAP state) of the unknown ground atoms of the query predicates."""
+    """Marginals (or a MAP state) of the unknown ground atoms of the query predicates.
+
+    ``log_odds`` holds log P / (1 - P) of each marginal, computed without rounding: a
+    marginal of 1 - 1e-20 is stored as 1.0 in ``probabilities`` but as 46.05 here.
+    """
 
     index: AtomIndex
     atoms: NDArray[np.int64]
@@ -51,6 +62,7 @@ class InferenceResult:
     network: GroundNetwork
     components: Components
     weights: NDArray[np.float64]
+    log_odds: NDArray[np.float64] | None = None
 
     def names(self) -> list[str]:
         return [self.index.format_atom(int(a)) for a in self.atoms]
@@ -62,10 +74,24 @@ class InferenceResult:
     def probability(self, atom: str) -> float:
         return self.marginals()[atom]
 
+    def displayed_probabilities(self) -> NDArray[np.float64]:
+        """Probabilities as printed: a finite log-odds never shows as certainty.
+
+        Six significant digits would print 1 - 1e-9 as ``1``; such values show as
+        0.999999 (and values below 1e-300 as 1e-300) so that only atoms whose log-odds are
+        really infinite read 0 or 1.
+        """
+        p = np.array(self.probabilities, dtype=np.float64)
+        if self.log_odds is None:
+            return p
+        finite = np.isfinite(self.log_odds)
+        p[finite] = np.clip(p[finite], 1e-300, 0.999999)
+        return p
+
     def format_result(self) -> str:
         """Alchemy's ``.result`` format: ``Atom(A,B) 0.8123`` per line (0/1 for MAP)."""
         if self.state is not None:
             values = [str(int(v)) for v in self.state]
         else:
-            values = [f"{p:.6g}" for p in self.probabilities]
+            values = [f"{p:.6g}" for p in self.displayed_probabilities()]
         return "".join(f"{n} {v}\n" for n, v in zip(self.names(), values, strict=True))
