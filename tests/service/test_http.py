@@ -63,6 +63,9 @@ def test_learn_query_undo(service: Service, zhu2014: Path) -> None:
     assert undone.status_code == 201 and undone.json() == {"step": 3, "to": 1}
     again = service.client.post("/query", json={"evidence": test}).json()
     assert again["step"] == 3 and again["marginals"] != answer["marginals"]
+    assert again["cached"] is False
+    cached = service.client.post("/query", json={"evidence": test}).json()
+    assert cached["cached"] is True and cached["marginals"] == again["marginals"]
     history = service.client.get("/history").json()
     assert history["last"] == 3
     assert [(s["kind"], s["base"]) for s in history["steps"]] == [

@@ -238,7 +238,7 @@ def create_app(path: str | Path, options: ServiceOptions | None = None) -> FastA
             hit = cache.get(key)
             if hit is not None:
                 cache.move_to_end(key)
-                return hit
+                return hit.model_copy(update={"cached": True})
         started = time.perf_counter()
         database = parse_evidence(request.evidence, request.evidence_name)
         learner = CumulativeLearner(knowledge, kb.config)

@@ -9,6 +9,8 @@ file of that name. ``#include`` is refused: a client may not make the server rea
 
 from __future__ import annotations
 
+import functools
+
 from mlncla.errors import MlnclaError, SourceSpan
 from mlncla.model.evidence import Database
 from mlncla.model.mln import MLN
@@ -51,14 +53,26 @@ def evidence_text(evidence: str | list[str], name: str) -> str:
 
 
 def parse_evidence(evidence: str | list[str], name: str) -> Database:
-    """Parse a request's evidence.
+    """Parse a request's evidence (the same small text twice is parsed once: a robot
+    asks about the same scene again and again).
 
     Raises
     ------
     MlnSyntaxError, ServiceInputError
         With ``name:line:col``.
     """
-    return parse_database(evidence_text(evidence, name), path=name)
+    text = evidence_text(evidence, name)
+    if len(text) <= _CACHED_TEXT:
+        return _parse_cached(text, name)
+    return parse_database(text, path=name)
+
+
+_CACHED_TEXT = 64 * 1024  # bytes; larger evidence is parsed every time
+
+
+@functools.lru_cache(maxsize=128)
+def _parse_cached(text: str, name: str) -> Database:
+    return parse_database(text, path=name)  # a Database is immutable; errors are not cached
 
 
 def parse_formulas(text: str, name: str, signature: Signature) -> MLN:

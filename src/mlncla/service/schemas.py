@@ -84,7 +84,10 @@ class QueryResponse(BaseModel):
     exact: bool = Field(description="every marginal was computed exactly")
     marginals: dict[str, float]
     explanations: list[ExplanationBody] = []
-    wall_time: float
+    wall_time: float = Field(description="seconds the server spent computing the answer")
+    cached: bool = Field(
+        default=False, description="answered from the per-step cache of deterministic answers"
+    )
 
 
 class UndoRequest(_Request):
