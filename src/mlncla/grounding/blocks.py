@@ -28,9 +28,11 @@ def propagate_blocks(
         If a block has no true atom and no unknown one left (closed-world evidence that
         gives none of its values).
     """
-    values = np.array(evidence.values, dtype=np.int8, copy=True)
     index = evidence.index
     signature = evidence.signature
+    has_blocks = any(d.block is not None and index.count(d.name) for d in signature.predicates)
+    # Without blocks the (read-only) evidence array is used as is: no copy of N^2 atoms.
+    values = np.array(evidence.values, dtype=np.int8, copy=True) if has_blocks else evidence.values
     sizes: list[NDArray[np.int64]] = []
     members: list[NDArray[np.int64]] = []
     for decl in signature.predicates:

@@ -1,12 +1,21 @@
-"""Vectorized grounding: MLN x Evidence -> :class:`GroundNetwork`.
+"""Grounding: MLN x Evidence -> :class:`GroundNetwork`, following the evidence.
 
 Each formula *template* is grounded as a whole, its ``+`` variables being binding
 dimensions like the others (the 1,414 formulas of the affordance MLN are 5 templates).
-Bindings are enumerated in chunks; every literal is grounded for the whole chunk with one
-index expression and looked up in the evidence array. Clauses satisfied by evidence are
-dropped, false literals removed, duplicate literals merged, tautological clauses dropped; a
-grounding whose clauses all hold counts as true, one with a false clause as false (an
-error if the formula is hard). Identical one-clause groundings of a formula are merged.
+A grounding is true unless one of its CNF clauses is unsatisfied, so for every clause
+``C_j`` in turn the join of :mod:`mlncla.grounding.join` enumerates the bindings that may
+leave it unsatisfied (for ``!Friends(x,y) v ...`` only the true or unknown Friends atoms);
+each chunk of them is evaluated exactly (:mod:`mlncla.grounding.evaluate`) and a binding is
+kept for ``C_j`` only if ``C_j`` is its *first* unsatisfied clause, so every non-true
+grounding is seen exactly once. Those are false (counted; an error if the formula is hard)
+or undecided (kept as factors: open clauses, unknown literals only); all others are true:
+
+    true_count(formula) = groundings(formula) - false_count - undecided groundings.
+
+The work follows the number of kept groundings instead of the product of the domains.
+Factors are put back in binding order (first variable slowest, as a plain enumeration would
+give them) and identical one-clause factors merged (:mod:`mlncla.grounding.merge`): per
+formula always, across formulas with ``GroundingOptions(merge_formulas=True)``.
 """
 
 from __future__ import annotations
@@ -17,14 +26,15 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from mlncla.errors import GroundingLimitError, HardConstraintError
+from mlncla.errors import GroundingError, GroundingLimitError
 from mlncla.grounding.blocks import propagate_blocks
-from mlncla.grounding.merge import merge_single_clause_factors
+from mlncla.grounding.evaluate import Layout, evaluate, hard_violation, layout
+from mlncla.grounding.join import AtomSets, ClausePlan, enumerate_clause, plan_clause
+from mlncla.grounding.merge import FactorArrays, merge_factors
 from mlncla.grounding.network import GroundNetwork
-from mlncla.grounding.program import AtomLiteral, FormulaProgram, compile_formula
+from mlncla.grounding.program import FormulaProgram, compile_formula
 from mlncla.model.evidence import Evidence
 from mlncla.model.mln import MLN
-from mlncla.syntax.printer import format_formula
 
 __all__ = ["GroundingOptions", "estimate_groundings", "ground"]
 
@@ -36,18 +46,38 @@ class GroundingOptions:
     """Knobs of :func:`ground`.
 
     max_literals
-        Refuse (with :class:`GroundingLimitError`) when bindings x literals over all
-        formulas would exceed this; raise it or add evidence to go further.
+        Refuse (with :class:`GroundingLimitError`) when the estimated candidate groundings
+        x literals over all formulas would exceed this; raise it or add evidence to go
+        further. The estimate follows the evidence (see :func:`estimate_groundings`).
     chunk_literals
         Bindings are processed in chunks of about this many literal slots (memory bound).
+    merge_formulas
+        Also merge identical one-clause factors of different formulas, summing weights (as
+        Alchemy does): fewer factors for inference, but per-formula counts (learning) need
+        the default, ``False``. See :class:`GroundNetwork`.
+
+    Raises
+    ------
+    GroundingError
+        If a limit is not a positive integer.
+
+    Examples
+    --------
+    >>> GroundingOptions(max_literals=10**9).max_literals
+    1000000000
     """
 
     max_literals: int = 200_000_000
     chunk_literals: int = 4_000_000
+    merge_formulas: bool = False
 
     def __post_init__(self) -> None:
-        if self.max_literals < 1 or self.chunk_literals < 1:
-            raise ValueError("GroundingOptions values must be positive")
+        for name in ("max_literals", "chunk_literals"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise GroundingError(
+                    f"GroundingOptions.{name} must be a positive integer, got {value!r}"
+                )
 
 
 @dataclass(frozen=True)
@@ -106,26 +136,73 @@ def _check_layout(
         raise AssertionError("formulas are not laid out as their templates expand")
 
 
+def _plans(jobs: list[_TemplateJob], sets: AtomSets) -> list[list[ClausePlan]]:
+    return [
+        [plan_clause(job.program, c, sets) for c in range(len(job.program.clauses))]
+        if job.program.bindings and not job.program.always_true
+        else []
+        for job in jobs
+    ]
+
+
+def _estimates(jobs: list[_TemplateJob], plans: list[list[ClausePlan]]) -> list[int]:
+    """Candidate groundings x literals per template, as the joins will enumerate them."""
+    return [
+        round(sum(p.estimate for p in job_plans) * max(job.program.literal_count, 1))
+        for job, job_plans in zip(jobs, plans, strict=True)
+    ]
+
+
 def estimate_groundings(mln: MLN, evidence: Evidence) -> int:
-    """Bindings x literals summed over formulas: the work :func:`ground` would do."""
+    """Candidate groundings x literals summed over formulas: the work :func:`ground` would
+    do. Candidates are the bindings the evidence cannot make true, estimated from the
+    evidence counts of each clause's literals (exactly the product of the domains when no
+    literal is constrained by the evidence).
+
+    Examples
+    --------
+    >>> from mlncla.syntax import parse_mln
+    >>> mln = parse_mln("p = {A, B, C}\\nS(p)\\nF(p, p)\\n1 F(x, y) => S(y)")
+    >>> estimate_groundings(mln, Evidence.from_databases(mln.signature, [], query=["S"]))
+    18
+    """
     jobs = _jobs(mln.with_signature(evidence.signature), evidence)
-    return sum(j.program.bindings * max(j.program.literal_count, 1) for j in jobs)
+    sets = AtomSets(evidence.values, evidence.index)
+    return sum(_estimates(jobs, _plans(jobs, sets)))
 
 
 @dataclass
 class _Parts:
-    """Pieces of the CSR arrays, collected per chunk and concatenated at the end."""
+    """Pieces of the CSR arrays, collected per template and concatenated at the end."""
 
     factor_formula: list[NDArray[np.int64]] = field(default_factory=list)
-    multiplicity: list[NDArray[np.float64]] = field(default_factory=list)
     clauses_per_factor: list[NDArray[np.int64]] = field(default_factory=list)
     literals_per_clause: list[NDArray[np.int64]] = field(default_factory=list)
     literal_atom: list[NDArray[np.int64]] = field(default_factory=list)
     literal_positive: list[NDArray[np.bool_]] = field(default_factory=list)
 
+    def arrays(self) -> FactorArrays:
+        formula = _cat(self.factor_formula)
+        return FactorArrays(
+            factor_formula=formula,
+            factor_multiplicity=np.ones(len(formula), dtype=np.float64),
+            factor_clause_ptr=_ptr(_cat(self.clauses_per_factor)),
+            clause_literal_ptr=_ptr(_cat(self.literals_per_clause)),
+            literal_atom=_cat(self.literal_atom),
+            literal_positive=(
+                np.concatenate(self.literal_positive).astype(np.bool_)
+                if self.literal_positive
+                else np.zeros(0, dtype=np.bool_)
+            ),
+        )
 
-def _cat(pieces: list[NDArray[np.generic]], dtype: type) -> NDArray[np.generic]:
-    return np.concatenate(pieces).astype(dtype) if pieces else np.zeros(0, dtype=dtype)
+
+def _cat(pieces: list[NDArray[np.int64]]) -> NDArray[np.int64]:
+    return np.concatenate(pieces).astype(np.int64) if pieces else np.zeros(0, dtype=np.int64)
+
+
+def _ptr(counts: NDArray[np.generic]) -> NDArray[np.int64]:
+    return np.concatenate(([0], np.cumsum(counts))).astype(np.int64)
 
 
 def ground(mln: MLN, evidence: Evidence, options: GroundingOptions | None = None) -> GroundNetwork:
@@ -141,42 +218,58 @@ def ground(mln: MLN, evidence: Evidence, options: GroundingOptions | None = None
     HardConstraintError
         If the evidence violates a hard formula (names the formula, its line and the
         evidence atoms at fault) or an exactly-one block.
+
+    Examples
+    --------
+    >>> from mlncla.syntax import parse_database, parse_mln
+    >>> mln = parse_mln("p = {A, B}\\nS(p)\\nC(p)\\n1.5 !S(x) v C(x)")
+    >>> db = parse_database("S(A)\\n!S(B)\\n")
+    >>> network = ground(mln, Evidence.from_databases(mln.signature, [db], query=["C"]))
+    >>> network.factor_count, network.index.format_atom(int(network.literal_atom[0]))
+    (1, 'C(A)')
     """
     options = options or GroundingOptions()
     mln = mln.with_signature(evidence.signature)
     jobs = _jobs(mln, evidence)
-    estimate = sum(j.program.bindings * max(j.program.literal_count, 1) for j in jobs)
+    values, block_ptr, block_atoms = propagate_blocks(evidence)
+    sets = AtomSets(values, evidence.index)
+    plans = _plans(jobs, sets)
+    estimates = _estimates(jobs, plans)
+    estimate = sum(estimates)
     if estimate > options.max_literals:
-        worst = max(range(len(jobs)), key=lambda i: jobs[i].program.bindings)
+        worst = max(range(len(jobs)), key=lambda i: estimates[i])
         raise GroundingLimitError(
             f"grounding would create about {estimate:,} literals, above the limit of "
-            f"{options.max_literals:,} (largest: formula template {worst + 1} with "
-            f"{jobs[worst].program.bindings:,} groundings)",
-            hint="raise GroundingOptions(max_literals=...), add evidence, or use fewer "
-            "variables per formula",
+            f"{options.max_literals:,} (largest: formula template {worst + 1} with about "
+            f"{estimates[worst]:,} literals)",
+            hint="raise GroundingOptions(max_literals=...) (mlncla infer "
+            "--max-ground-literals N), add evidence, or use fewer variables per formula",
         )
-    values, block_ptr, block_atoms = propagate_blocks(evidence)
     parts = _Parts()
     true_counts = np.zeros(len(mln), dtype=np.float64)
     false_counts = np.zeros(len(mln), dtype=np.float64)
-    for job in jobs:
-        _ground_template(mln, job, values, options, parts, true_counts, false_counts, evidence)
-    clauses_per_factor = _cat(parts.clauses_per_factor, np.int64)  # type: ignore[arg-type]
-    literals_per_clause = _cat(parts.literals_per_clause, np.int64)  # type: ignore[arg-type]
+    for job, job_plans in zip(jobs, plans, strict=True):
+        _ground_template(
+            mln, job, job_plans, sets, values, options, parts, true_counts, false_counts, evidence
+        )
+    factors = merge_factors(parts.arrays(), mln.hard, across_formulas=options.merge_formulas)
     network = GroundNetwork(
         mln=mln,
         index=evidence.index,
         evidence=values,
-        factor_formula=_cat(parts.factor_formula, np.int64),  # type: ignore[arg-type]
-        factor_multiplicity=_cat(parts.multiplicity, np.float64),  # type: ignore[arg-type]
-        factor_clause_ptr=np.concatenate(([0], np.cumsum(clauses_per_factor))).astype(np.int64),
-        clause_literal_ptr=np.concatenate(([0], np.cumsum(literals_per_clause))).astype(np.int64),
-        literal_atom=_cat(parts.literal_atom, np.int64),  # type: ignore[arg-type]
-        literal_positive=_cat(parts.literal_positive, np.bool_),  # type: ignore[arg-type]
+        factor_formula=factors.factor_formula,
+        factor_multiplicity=factors.factor_multiplicity,
+        factor_clause_ptr=factors.factor_clause_ptr,
+        clause_literal_ptr=factors.clause_literal_ptr,
+        literal_atom=factors.literal_atom,
+        literal_positive=factors.literal_positive,
         block_ptr=block_ptr,
         block_atoms=block_atoms,
         true_counts=true_counts,
         false_counts=false_counts,
+        factor_term_ptr=factors.factor_term_ptr,
+        term_formula=factors.term_formula,
+        term_multiplicity=factors.term_multiplicity,
     )
     log.debug(
         "grounded %d formulas: %d factors, %d clauses, %d literals",
@@ -188,43 +281,22 @@ def ground(mln: MLN, evidence: Evidence, options: GroundingOptions | None = None
     return network
 
 
-@dataclass(frozen=True)
-class _Layout:
-    """Static facts about a program's literals, computed once per template."""
+@dataclass
+class _Kept:
+    """Undecided groundings of one template, dense, until they are put in binding order."""
 
-    clause_of: NDArray[np.int64]
-    clause_starts: NDArray[np.int64]
-    is_atom: NDArray[np.bool_]
-    positive: NDArray[np.bool_]
-    # literal pairs in one clause on one predicate: they may hit the same ground atom
-    pairs: tuple[tuple[int, int], ...]
-
-
-def _layout(program: FormulaProgram) -> _Layout:
-    literals = [lit for clause in program.clauses for lit in clause]
-    lengths = [len(c) for c in program.clauses]
-    clause_of = np.repeat(np.arange(len(lengths)), lengths).astype(np.int64)
-    pairs = tuple(
-        (a, b)
-        for a in range(len(literals))
-        for b in range(a + 1, len(literals))
-        if clause_of[a] == clause_of[b]
-        and isinstance(literals[a], AtomLiteral)
-        and isinstance(literals[b], AtomLiteral)
-        and literals[a].predicate == literals[b].predicate  # type: ignore[union-attr]
-    )
-    return _Layout(
-        clause_of=clause_of,
-        clause_starts=np.concatenate(([0], np.cumsum(lengths)[:-1])).astype(np.int64),
-        is_atom=np.array([isinstance(lit, AtomLiteral) for lit in literals], dtype=bool),
-        positive=np.array([lit.positive for lit in literals], dtype=bool),
-        pairs=pairs,
-    )
+    atoms: list[NDArray[np.int64]] = field(default_factory=list)
+    unknown: list[NDArray[np.bool_]] = field(default_factory=list)
+    clause_open: list[NDArray[np.bool_]] = field(default_factory=list)
+    formula: list[NDArray[np.int64]] = field(default_factory=list)
+    binding: list[tuple[NDArray[np.int64], ...]] = field(default_factory=list)
 
 
 def _ground_template(
     mln: MLN,
     job: _TemplateJob,
+    plans: list[ClausePlan],
+    sets: AtomSets,
     values: NDArray[np.int8],
     options: GroundingOptions,
     parts: _Parts,
@@ -236,101 +308,73 @@ def _ground_template(
     total = program.bindings
     if total == 0:
         return
+    per_formula = total // job.count
     if program.always_true:
-        true_counts[job.first : job.first + job.count] += total // job.count
+        true_counts[job.first : job.first + job.count] += per_formula
         return
-    layout = _layout(program)
+    shape = layout(program)
     chunk = max(1, options.chunk_literals // max(program.literal_count, 1))
-    for start in range(0, total, chunk):
-        stop = min(total, start + chunk)
-        if program.variables:
-            flat = np.arange(start, stop, dtype=np.int64)
-            binding = tuple(
-                np.asarray(a, dtype=np.int64)
-                for a in np.unravel_index(flat, program.variable_sizes)
-            )
-        else:
-            binding = ()
-        atoms = program.literal_atoms(binding)
-        n = len(atoms)
-        state = np.where(layout.is_atom, values[np.maximum(atoms, 0)], -1).astype(np.int8)
-        lit_true = np.where(
-            layout.is_atom,
-            state == layout.positive.astype(np.int8),
-            program.equality_values(binding),
+    not_true = np.zeros(job.count, dtype=np.float64)
+    kept = _Kept()
+    for clause, plan in enumerate(plans):
+        for binding in enumerate_clause(program, plan, sets, values, chunk):
+            result = evaluate(program, shape, binding, values)
+            # the binding belongs to its first unsatisfied clause: counted once
+            first = ~result.clause_sat[:, clause] & result.clause_sat[:, :clause].all(axis=1)
+            rows = np.flatnonzero(first)
+            if not len(rows):
+                continue
+            binding = tuple(b[rows] for b in binding)
+            formula = np.full(len(rows), job.first, dtype=np.int64)
+            for position, stride in zip(job.plus_positions, job.plus_strides, strict=True):
+                formula += stride * binding[position]
+            false = result.factor_false[rows]
+            if job.hard and false.any():
+                row = int(rows[np.argmax(false)])
+                raise hard_violation(
+                    mln, int(formula[np.argmax(false)]), result.atoms[row], evidence
+                )
+            false_counts += np.bincount(formula[false], minlength=len(false_counts))
+            not_true += np.bincount(formula - job.first, minlength=job.count)
+            active = ~false
+            if active.any():
+                chosen = rows[active]
+                kept.atoms.append(result.atoms[chosen])
+                kept.unknown.append(result.unknown[chosen])
+                kept.clause_open.append(result.clause_open[chosen])
+                kept.formula.append(formula[active])
+                kept.binding.append(tuple(b[active] for b in binding))
+    true_counts[job.first : job.first + job.count] += per_formula - not_true
+    if kept.atoms:
+        _emit(parts, shape, program, kept)
+
+
+def _emit(parts: _Parts, shape: Layout, program: FormulaProgram, kept: _Kept) -> None:
+    """Append the open clauses' unknown literals of undecided groundings, as CSR pieces,
+    in binding order."""
+    atoms = np.concatenate(kept.atoms)
+    unknown = np.concatenate(kept.unknown)
+    clause_open = np.concatenate(kept.clause_open)
+    formula = np.concatenate(kept.formula)
+    if program.variables and len(kept.binding) > 0:
+        columns = [
+            np.concatenate([b[v] for b in kept.binding]) for v in range(len(program.variables))
+        ]
+        order = np.lexsort(columns[::-1])
+        atoms, unknown, clause_open, formula = (
+            atoms[order],
+            unknown[order],
+            clause_open[order],
+            formula[order],
         )
-        unknown = layout.is_atom & (state == -1)
-        clause_sat = np.logical_or.reduceat(lit_true, layout.clause_starts, axis=1)
-        for a, b in layout.pairs:
-            same = atoms[:, a] == atoms[:, b]
-            if layout.positive[a] == layout.positive[b]:
-                unknown[:, b] &= ~same
-            else:
-                clause_sat[:, layout.clause_of[a]] |= same & unknown[:, a]
-        clause_open = ~clause_sat & np.logical_or.reduceat(unknown, layout.clause_starts, axis=1)
-        factor_false = (~clause_sat & ~clause_open).any(axis=1)
-        factor_true = clause_sat.all(axis=1)
-        formula = np.full(n, job.first, dtype=np.int64)
-        for position, stride in zip(job.plus_positions, job.plus_strides, strict=True):
-            formula += stride * binding[position]
-        if job.hard and factor_false.any():
-            row = int(np.argmax(factor_false))
-            raise _hard_violation(mln, int(formula[row]), atoms[row], evidence)
-        np.add.at(true_counts, formula[factor_true], 1.0)
-        np.add.at(false_counts, formula[factor_false], 1.0)
-        active = np.flatnonzero(~factor_false & ~factor_true)
-        if len(active):
-            _emit(
-                parts, layout, atoms[active], unknown[active], clause_open[active], formula[active]
-            )
-
-
-def _emit(
-    parts: _Parts,
-    layout: _Layout,
-    atoms: NDArray[np.int64],
-    unknown: NDArray[np.bool_],
-    clause_open: NDArray[np.bool_],
-    formula: NDArray[np.int64],
-) -> None:
-    """Append the open clauses' unknown literals of undecided groundings, as CSR pieces."""
     n_clauses = clause_open.shape[1]
-    keep = unknown & clause_open[:, layout.clause_of]
-    rows, columns = np.nonzero(keep)
-    clause_key = rows * n_clauses + layout.clause_of[columns]
+    keep = unknown & clause_open[:, shape.clause_of]
+    rows, columns_hit = np.nonzero(keep)
+    clause_key = rows * n_clauses + shape.clause_of[columns_hit]
     boundaries = np.flatnonzero(np.diff(clause_key)) + 1
     literals_per_clause = np.diff(np.concatenate(([0], boundaries, [len(clause_key)])))
-    literal_atom = atoms[rows, columns]
-    literal_positive = layout.positive[columns]
-    clauses_per_factor = clause_open.sum(axis=1).astype(np.int64)
-    multiplicity = np.ones(len(formula), dtype=np.float64)
-    if np.all(clauses_per_factor == 1):
-        literals_per_clause, literal_atom, literal_positive, formula, multiplicity = (
-            merge_single_clause_factors(
-                literals_per_clause, literal_atom, literal_positive, formula
-            )
-        )
-        clauses_per_factor = np.ones(len(formula), dtype=np.int64)
     parts.factor_formula.append(formula)
-    parts.multiplicity.append(multiplicity)
-    parts.clauses_per_factor.append(clauses_per_factor)
+    parts.clauses_per_factor.append(clause_open.sum(axis=1).astype(np.int64))
     parts.literals_per_clause.append(literals_per_clause.astype(np.int64))
-    parts.literal_atom.append(literal_atom)
-    parts.literal_positive.append(literal_positive)
-
-
-def _hard_violation(
-    mln: MLN, formula_index: int, atom_row: NDArray[np.int64], evidence: Evidence
-) -> HardConstraintError:
-    formula = mln.formulas[formula_index]
-    template = mln.templates[formula.template]
-    shown = []
-    for atom_id in sorted({int(a) for a in atom_row if a >= 0}):
-        name = evidence.index.format_atom(atom_id)
-        shown.append(name if evidence.values[atom_id] == 1 else f"!{name}")
-    return HardConstraintError(
-        f"evidence violates the hard formula '{format_formula(formula.formula)}': "
-        f"{', '.join(shown)}",
-        span=template.span,
-        hint="fix the evidence, or make the formula soft by giving it a weight",
-    )
+    parts.literal_atom.append(atoms[rows, columns_hit])
+    parts.literal_positive.append(shape.positive[columns_hit])

@@ -12,6 +12,16 @@ Layout (all numpy, no per-grounding objects)::
     clause_literal_ptr[c]:[c+1]       the literals of clause c
     literal_atom[l], literal_positive[l]
     block_ptr[b]:[b+1] -> block_atoms  exactly-one blocks over unknown atoms
+
+A network grounded with ``GroundingOptions(merge_formulas=True)`` merges identical
+one-clause factors of *different* formulas (as Alchemy does); then a factor's weight is a
+sum over its *terms*::
+
+    factor_term_ptr[f]:[f+1] -> term_formula[t], term_multiplicity[t]
+
+and ``factor_formula``/``factor_multiplicity`` name only the first term. Use
+:meth:`GroundNetwork.factor_weights` (inference does); per-formula counts (learning) need a
+network without formula merging (``merged_formulas`` is False), which is the default.
 """
 
 from __future__ import annotations
@@ -42,6 +52,14 @@ class GroundNetwork:
     block_atoms: NDArray[np.int64]
     true_counts: NDArray[np.float64]
     false_counts: NDArray[np.float64]
+    factor_term_ptr: NDArray[np.int64] | None = None
+    term_formula: NDArray[np.int64] | None = None
+    term_multiplicity: NDArray[np.float64] | None = None
+
+    @property
+    def merged_formulas(self) -> bool:
+        """Whether factors of different formulas were merged (see the module docstring)."""
+        return self.term_formula is not None
 
     @property
     def factor_count(self) -> int:
@@ -64,9 +82,34 @@ class GroundNetwork:
         return self.mln.hard[self.factor_formula]
 
     def factor_weights(self, weights: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
-        """Weight of each factor: its formula's weight times its multiplicity."""
+        """Weight of each factor: the sum of its terms' formula weight x multiplicity."""
         w = self.mln.weights if weights is None else np.asarray(weights, dtype=np.float64)
-        return w[self.factor_formula] * self.factor_multiplicity
+        if self.factor_term_ptr is None or self.term_formula is None:
+            return w[self.factor_formula] * self.factor_multiplicity
+        assert self.term_multiplicity is not None
+        term_factor = np.repeat(
+            np.arange(self.factor_count, dtype=np.int64), np.diff(self.factor_term_ptr)
+        )
+        summed = np.bincount(
+            term_factor,
+            weights=w[self.term_formula] * self.term_multiplicity,
+            minlength=self.factor_count,
+        )
+        return summed.astype(np.float64)
+
+    def factor_terms(self, factor: int) -> list[tuple[int, float]]:
+        """The (formula, multiplicity) pairs whose weights make up ``factor``'s weight."""
+        if self.factor_term_ptr is None or self.term_formula is None:
+            return [(int(self.factor_formula[factor]), float(self.factor_multiplicity[factor]))]
+        assert self.term_multiplicity is not None
+        span = slice(self.factor_term_ptr[factor], self.factor_term_ptr[factor + 1])
+        return list(
+            zip(
+                self.term_formula[span].tolist(),
+                self.term_multiplicity[span].tolist(),
+                strict=True,
+            )
+        )
 
     def unknown_atoms(self) -> NDArray[np.int64]:
         return np.flatnonzero(self.evidence == -1).astype(np.int64)
