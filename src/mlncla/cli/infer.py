@@ -10,6 +10,7 @@ from typing import Any
 
 from mlncla.cli.options import predicate_list
 from mlncla.cli.progress import progress_bar
+from mlncla.grounding import GroundingOptions
 from mlncla.inference import explain, infer
 from mlncla.syntax import load_evidence, load_mln
 
@@ -38,6 +39,14 @@ def register(commands: Any) -> None:
         default=20,
         help="enumerate components with at most this many unknown atoms (default 20)",
     )
+    parser.add_argument(
+        "--max-ground-literals",
+        type=int,
+        default=GroundingOptions().max_literals,
+        metavar="N",
+        help="refuse to ground more than about N literals (default %(default)s); the "
+        "estimate follows the evidence",
+    )
     parser.add_argument("-o", "--output", type=Path, default=None, metavar="OUT")
     parser.add_argument("--format", choices=("result", "json"), default="result")
     parser.add_argument(
@@ -51,6 +60,7 @@ def register(commands: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    grounding = GroundingOptions(max_literals=args.max_ground_literals)
     mln = load_mln(args.model)
     evidence = load_evidence(mln, args.evidence, query=args.query)
     with progress_bar("sampling") as progress:
@@ -63,6 +73,7 @@ def run(args: argparse.Namespace) -> int:
             burn_in=args.burn_in,
             seed=args.seed,
             exact_max_atoms=args.exact_max_atoms,
+            grounding=grounding,
             progress=progress,
         )
     explanations = [explain(result, atom.replace(" ", "")) for atom in args.explain]
