@@ -13,7 +13,8 @@ import pytest
 from mlncla.cli import main
 
 
-def test_serve_listens_on_loopback_and_stops_on_sigint(kb_file: Path) -> None:
+@pytest.mark.parametrize("stop", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_serve_listens_on_loopback_and_stops_cleanly(kb_file: Path, stop: signal.Signals) -> None:
     process = subprocess.Popen(
         [
             sys.executable,
@@ -37,7 +38,7 @@ def test_serve_listens_on_loopback_and_stops_on_sigint(kb_file: Path) -> None:
         assert url + "/docs" in line
         health = httpx.get(url + "/health", timeout=30).json()
         assert health["step"] == 0
-        process.send_signal(signal.SIGINT)
+        process.send_signal(stop)
         assert process.wait(timeout=30) == 0
         assert process.stderr.read().endswith(f"stopped serving {kb_file}\n")
     finally:

@@ -207,3 +207,40 @@ def test_concurrent_clients_lose_no_step(service: Service, zhu2014: Path) -> Non
     for plan in plans:
         for text in plan.values():
             assert objects_of(text) <= known
+
+
+def test_steps_written_by_another_process_are_served(
+    service: Service, zhu2014: Path, tmp_path: Path
+) -> None:
+    step = tmp_path / "cli-step.db"
+    step.write_text(_steps(zhu2014, 1)[0])
+    assert main(["kb", "learn", str(service.kb), "--db", str(step)]) == 0
+    assert service.client.get("/health").json()["step"] == 1
+    second = service.client.post("/steps", json={"evidence": _steps(zhu2014, 2)[1]}).json()
+    assert (second["step"], second["base"]) == (2, 1)
+    history = service.client.get("/history").json()["steps"]
+    assert [list(s["inputs"]) for s in history[1:]] == [[str(step)], ["evidence.db"]]
+
+
+def test_a_step_with_new_formulas(service: Service) -> None:
+    formulas = (
+        "colour = {Black, White}\n"
+        "HasColour(object, colour)\n"
+        "HasColour(o, +c) => HasAffordance(o, +a)\n"
+    )
+    response = service.client.post(
+        "/steps",
+        json={
+            "formulas": formulas,
+            "evidence": ["HasColour(Cat, Black)", "IsA(Cat, Animal)", "HasAffordance(Cat, Feed)"],
+        },
+    )
+    assert response.status_code == 201, response.text
+    report = response.json()
+    assert report["unknown"]["predicates"] == ["HasColour"]
+    assert report["categories_created"] == [6]
+    knowledge = service.client.get("/knowledge").json()
+    assert "HasColour(object, colour)" in knowledge["predicates"]
+    assert knowledge["domains"]["colour"] == ["Black", "White"]
+    history = service.client.get("/history").json()["steps"]
+    assert sorted(history[1]["inputs"]) == ["evidence.db", "formulas.mln"]

@@ -6,6 +6,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import ipaddress
+import signal
 import sys
 from pathlib import Path
 from typing import Any
@@ -66,17 +67,27 @@ def _serve(args: argparse.Namespace) -> int:
     def listening(url: str) -> None:
         print(f"serving {args.kb} on {url} (API docs at {url}/docs)", file=sys.stderr, flush=True)
 
-    with contextlib.suppress(KeyboardInterrupt):  # Ctrl-C is how a foreground service stops
-        serve(
-            args.kb,
-            host=args.host,
-            port=args.port,
-            options=options,
-            log_level=args.log_level,
-            on_listen=listening,
-        )
+    # Ctrl-C and SIGTERM are how a service is stopped: uvicorn shuts down gracefully (the
+    # knowledge base is closed), then re-raises the signal, which ends here, not in a crash.
+    previous = signal.signal(signal.SIGTERM, _interrupt)
+    try:
+        with contextlib.suppress(KeyboardInterrupt):
+            serve(
+                args.kb,
+                host=args.host,
+                port=args.port,
+                options=options,
+                log_level=args.log_level,
+                on_listen=listening,
+            )
+    finally:
+        signal.signal(signal.SIGTERM, previous)
     print(f"stopped serving {args.kb}", file=sys.stderr)
     return 0
+
+
+def _interrupt(number: int, frame: object) -> None:
+    raise KeyboardInterrupt
 
 
 def _is_loopback(host: str) -> bool:
