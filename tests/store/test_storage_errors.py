@@ -123,3 +123,20 @@ def test_bad_options_are_rejected() -> None:
         StoreOptions(retries=-1)
     with pytest.raises(MlnclaError, match="timeout must be >= 0 seconds, got -2"):
         StoreOptions(timeout=-2)
+
+
+def test_a_step_that_fails_before_its_commit_is_neither_stored_nor_cached(
+    kb_path: Path, zhu2014: Path
+) -> None:
+    before = _files(kb_path)
+
+    def fail(number: int) -> None:
+        raise sqlite3.OperationalError("disk I/O error")
+
+    with KnowledgeBase.open(kb_path, hooks=StoreHooks(before_commit=fail)) as kb:
+        with pytest.raises(KnowledgeBaseError, match="cannot finish writing a learn step"):
+            kb.learn(databases=[parse_database(_step(zhu2014))])
+        assert kb.step == 0
+        with pytest.raises(KnowledgeBaseError, match="no step 1 in"):
+            kb.knowledge(1)
+    assert _files(kb_path) == before

@@ -410,7 +410,8 @@ class KnowledgeBase:
                 last = _last_step(connection)
                 if last == base:
                     self._insert(connection, kind, inputs, report, knowledge, base, snapshot)
-                    return self._committed(base, knowledge, report)
+            if last == base:  # committed (a failed commit raised)
+                return self._committed(base, knowledge, report)
             log.info("%s step on base %d overtaken by step %d; recomputing", kind, base, last)
         raise self._conflict(kind, base, last)
 
@@ -436,6 +437,7 @@ class KnowledgeBase:
     def _committed(
         self, base: int, knowledge: KnowledgeList, report: dict[str, Any]
     ) -> tuple[int, int, dict[str, Any]]:
+        """Remember a step's knowledge, only once it is committed."""
         with self._lock:
             self._cache[base + 1] = knowledge
             while len(self._cache) > _CACHED_STEPS:
