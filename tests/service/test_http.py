@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import threading
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
@@ -244,3 +245,23 @@ def test_a_step_with_new_formulas(service: Service) -> None:
     assert knowledge["domains"]["colour"] == ["Black", "White"]
     history = service.client.get("/history").json()["steps"]
     assert sorted(history[1]["inputs"]) == ["evidence.db", "formulas.mln"]
+
+
+def test_bodies_that_are_not_json_or_too_large_while_streaming(small_service: Service) -> None:
+    client = small_service.client
+    broken = client.post(
+        "/query", content=b'{"evidence": [', headers={"content-type": "application/json"}
+    )
+    assert broken.status_code == 422
+    assert broken.json()["message"].startswith("the request does not match the schema: body")
+
+    def chunks() -> Iterator[bytes]:  # no Content-Length: the limit is counted as it streams
+        yield b'{"evidence": ['
+        for _ in range(300):
+            yield b'"IsA(Cup, Container)", '
+        yield b'"IsA(Cup, Container)"]}'
+
+    streamed = client.post("/steps", content=chunks(), headers={"content-type": "application/json"})
+    assert streamed.status_code == 413
+    assert streamed.json()["error"] == "RequestTooLargeError"
+    assert client.get("/health").json()["step"] == 0
