@@ -171,6 +171,8 @@ def test_requests_the_service_refuses(small_service: Service) -> None:
     )
     assert bad_explain.status_code == 400
     assert bad_explain.json()["error"] == "InferenceError"
+    unknown = client.post("/query", json={"evidence": ["IsA(Cup, Container)"], "query": ["Nope"]})
+    assert unknown.status_code == 400, unknown.text
     assert client.get("/health").json()["step"] == 0
 
 

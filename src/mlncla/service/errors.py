@@ -7,7 +7,8 @@ from __future__ import annotations
 
 from typing import Any
 
-from mlncla.errors import MlnclaError, SemanticError
+from mlncla.errors import MlnclaError
+from mlncla.service.inputs import ServiceNotFoundError
 from mlncla.store import (
     KnowledgeBaseBusyError,
     KnowledgeBaseError,
@@ -33,8 +34,8 @@ def status_of(error: MlnclaError) -> int:
         return 507
     if isinstance(error, KnowledgeBaseError) and error.message.startswith("no step"):
         return 404
-    if isinstance(error, LookupError) and not isinstance(error, SemanticError):
-        return 404  # a missing category (an undeclared predicate is a bad input)
+    if isinstance(error, ServiceNotFoundError):
+        return 404
     return 400
 
 
