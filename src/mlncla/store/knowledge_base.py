@@ -39,7 +39,7 @@ from mlncla.knowledge.learner import CumulativeLearner, LearnerConfig, learning_
 from mlncla.model.evidence import Database
 from mlncla.model.mln import MLN
 from mlncla.store.connections import Connections, StoreHooks, StoreOptions
-from mlncla.store.errors import KnowledgeBaseError, StepConflictError
+from mlncla.store.errors import KnowledgeBaseError, StepConflictError, storage_error
 from mlncla.store.serialize import knowledge_from_json, knowledge_to_json
 
 __all__ = ["SCHEMA_VERSION", "HistoryEntry", "KnowledgeBase", "digest"]
@@ -121,8 +121,8 @@ class KnowledgeBase:
     ) -> None:
         self.path = path
         self.options = options or StoreOptions()
-        self._connections = Connections(path, self.options, hooks or StoreHooks())
         self._hooks = hooks or StoreHooks()
+        self._connections = Connections(path, self.options, self._hooks)
         self._lock = threading.Lock()
         self._cache: dict[int, KnowledgeList] = {}
         self._config: LearnerConfig | None = None
@@ -225,7 +225,10 @@ class KnowledgeBase:
                 .execute("SELECT value FROM meta WHERE key = 'schema_version'")
                 .fetchone()
             )
-        except sqlite3.DatabaseError:
+        except sqlite3.DatabaseError as error:
+            name = getattr(error, "sqlite_errorname", "")
+            if name.startswith(("SQLITE_BUSY", "SQLITE_LOCKED", "SQLITE_CANTOPEN", "SQLITE_IOERR")):
+                raise storage_error(self.path, "opening the knowledge base", error) from error
             raise KnowledgeBaseError(
                 f"{self.path} is not an mlncla knowledge base",
                 hint="check the path; knowledge bases are made by 'mlncla kb init'",
