@@ -349,6 +349,23 @@ def _ground_template(
         _emit(parts, shape, program, kept)
 
 
+def _binding_order(
+    program: FormulaProgram, bindings: list[tuple[NDArray[np.int64], ...]]
+) -> NDArray[np.int64] | None:
+    """The permutation that sorts the bindings (first variable slowest); None if sorted."""
+    if not program.variables:
+        return None
+    columns = [np.concatenate([b[v] for b in bindings]) for v in range(len(program.variables))]
+    if program.bindings >= 1 << 62:  # the raveled index would overflow: sort the columns
+        return np.lexsort(columns[::-1]).astype(np.int64)
+    key = np.zeros(len(columns[0]), dtype=np.int64)
+    for column, size in zip(columns, program.variable_sizes, strict=True):
+        key = key * size + column
+    if np.all(key[1:] > key[:-1]):  # a plain product enumeration is already in order
+        return None
+    return np.argsort(key, kind="stable").astype(np.int64)
+
+
 def _emit(parts: _Parts, shape: Layout, program: FormulaProgram, kept: _Kept) -> None:
     """Append the open clauses' unknown literals of undecided groundings, as CSR pieces,
     in binding order."""
@@ -356,11 +373,8 @@ def _emit(parts: _Parts, shape: Layout, program: FormulaProgram, kept: _Kept) ->
     unknown = np.concatenate(kept.unknown)
     clause_open = np.concatenate(kept.clause_open)
     formula = np.concatenate(kept.formula)
-    if program.variables and len(kept.binding) > 0:
-        columns = [
-            np.concatenate([b[v] for b in kept.binding]) for v in range(len(program.variables))
-        ]
-        order = np.lexsort(columns[::-1])
+    order = _binding_order(program, kept.binding)
+    if order is not None:
         atoms, unknown, clause_open, formula = (
             atoms[order],
             unknown[order],

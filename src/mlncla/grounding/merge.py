@@ -69,12 +69,55 @@ def _clause_table(
     return table
 
 
-def _groups(table: NDArray[np.int64]) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
-    """Rows sorted (stably) and the group of each sorted row; equal rows share a group."""
-    order = np.lexsort(table.T[::-1])
-    ordered = table[order]
+def _mix(x: NDArray[np.uint64]) -> NDArray[np.uint64]:
+    """splitmix64's finaliser: a well-spread 64-bit hash of each value."""
+    with np.errstate(over="ignore"):
+        z = x + np.uint64(0x9E3779B97F4A7C15)
+        z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+        z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+        return z ^ (z >> np.uint64(31))
+
+
+def _first_equal(
+    factors: FactorArrays, clause: NDArray[np.int64], lead: NDArray[np.int64]
+) -> NDArray[np.int64]:
+    """For each clause (position in ``clause``), the position of the first clause with the
+    same ``lead`` and the same literal set (itself if none comes earlier)."""
+    first = np.arange(len(clause), dtype=np.int64)
+    if len(clause) < 2:
+        return first
+    # Screen with an order-free set hash (sum of mixed literal codes), read straight from
+    # the CSR arrays; only clauses whose hash repeats are compared exactly.
+    lengths = factors.clause_literal_ptr[clause + 1] - factors.clause_literal_ptr[clause]
+    if len(clause) == len(factors.clause_literal_ptr) - 1:  # every clause, in order
+        literal = np.arange(len(factors.literal_atom), dtype=np.int64)
+    else:
+        literal = _members(factors.clause_literal_ptr, clause)
+    codes = factors.literal_atom[literal] * 2 + factors.literal_positive[literal]
+    mixed = _mix(codes.astype(np.uint64))
+    with np.errstate(over="ignore"):
+        if np.all(lengths == lengths[0]):  # one clause length: a plain row sum
+            sums = mixed.reshape(len(clause), -1).sum(axis=1, dtype=np.uint64)
+        else:
+            sums = np.add.reduceat(mixed, _ptr(lengths)[:-1], dtype=np.uint64)
+        hashes = sums * np.uint64(3) + _mix(lead.astype(np.uint64) ^ np.uint64(0x5BD1E995))
+    order = np.argsort(hashes)  # any order: the candidates are sorted again below
+    ranked_hashes = hashes[order]
+    repeat = ranked_hashes[1:] == ranked_hashes[:-1]
+    if not repeat.any():
+        return first
+    involved = np.zeros(len(clause), dtype=bool)
+    involved[1:] |= repeat
+    involved[:-1] |= repeat
+    candidates = np.sort(order[involved])
+    table = _clause_table(factors, clause[candidates], lead[candidates])
+    # lexsort is stable, so each group's first row is its earliest clause
+    ranked = np.lexsort(table.T[::-1])
+    ordered = table[ranked]
     starts = np.concatenate(([True], np.any(ordered[1:] != ordered[:-1], axis=1)))
-    return order, np.cumsum(starts) - 1
+    group = np.cumsum(starts) - 1
+    first[candidates[ranked]] = candidates[ranked[starts]][group]
+    return first
 
 
 def _dedupe_clauses(factors: FactorArrays) -> FactorArrays:
@@ -85,9 +128,7 @@ def _dedupe_clauses(factors: FactorArrays) -> FactorArrays:
         return factors
     clause = _members(factors.factor_clause_ptr, multi)
     owner = np.repeat(multi, counts[multi])
-    order, group = _groups(_clause_table(factors, clause, owner))
-    repeated = np.zeros(len(clause), dtype=bool)
-    repeated[order[1:]] = group[1:] == group[:-1]
+    repeated = _first_equal(factors, clause, owner) != np.arange(len(clause))
     if not repeated.any():
         return factors
     keep = np.ones(len(factors.clause_literal_ptr) - 1, dtype=bool)
@@ -147,12 +188,7 @@ def merge_factors(
     if len(single) > 1:
         formula = factors.factor_formula[single]
         lead = formula_hard[formula].astype(np.int64) if across_formulas else formula
-        table = _clause_table(factors, factors.factor_clause_ptr[single], lead)
-        # lexsort is stable, so each group's first row is its earliest factor
-        order, group = _groups(table)
-        starts = np.concatenate(([True], group[1:] != group[:-1]))
-        first = single[order[starts]]
-        target[single[order]] = first[group]
+        target[single] = single[_first_equal(factors, factors.factor_clause_ptr[single], lead)]
     kept = np.flatnonzero(target == np.arange(n))
     if len(kept) == n and not across_formulas:
         return factors
