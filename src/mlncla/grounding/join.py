@@ -90,11 +90,10 @@ class AtomSets:
         total = 0
         found: list[NDArray[np.int64]] | None = []
         for start, block in self._blocks(view):
-            mask = block != satisfying
-            count = int(np.count_nonzero(mask))
-            total += count
+            positions = _differing(block, satisfying)
+            total += len(positions)
             if found is not None and total <= _KEEP:
-                found.append(np.flatnonzero(mask).astype(np.int64) + start)
+                found.append(positions + start)
             else:
                 found = None
         self._counts[key] = total
@@ -116,10 +115,7 @@ class AtomSets:
         view = self._view(lit)
         if key not in self._found:
             satisfying = 1 if lit.positive else 0
-            pieces = [
-                np.flatnonzero(block != satisfying).astype(np.int64) + start
-                for start, block in self._blocks(view)
-            ]
+            pieces = [_differing(block, satisfying) + start for start, block in self._blocks(view)]
             self._found[key] = np.concatenate(pieces)
         flat = self._found.pop(key)
         axes = [np.asarray(a, dtype=np.int64) for a in np.unravel_index(flat, view.shape)]
@@ -133,6 +129,25 @@ class AtomSets:
                 first[var] = axis
         self._members[key] = {var: axes[axis][keep] for var, axis in first.items()}
         return self._members[key]
+
+
+def _differing(block: NDArray[np.int8], value: int) -> NDArray[np.int64]:
+    """Positions in a flat evidence block whose value is not ``value``.
+
+    Closed-world evidence is mostly one value, so the block is first compared eight atoms
+    at a time as 64-bit words; only the words that differ are looked at byte by byte.
+    """
+    whole = len(block) // 8 * 8
+    pattern = np.uint64(0x0101010101010101 * (value & 0xFF))
+    words = np.ascontiguousarray(block[:whole]).view(np.uint64)
+    hot = np.flatnonzero(words != pattern)
+    if len(hot) * 4 > len(words):  # dense: a plain byte comparison is as fast
+        return np.flatnonzero(block != value).astype(np.int64)
+    candidates = (hot[:, None] * 8 + np.arange(8)).reshape(-1)
+    tail = np.arange(whole, len(block), dtype=np.int64)
+    candidates = np.concatenate((candidates, tail)).astype(np.int64)
+    selected: NDArray[np.int64] = candidates[block[candidates] != value]
+    return selected
 
 
 def _literal_variables(lit: AtomLiteral | EqualityLiteral) -> tuple[int, ...]:
