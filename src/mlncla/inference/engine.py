@@ -229,7 +229,6 @@ def infer(
             seed=_group_seed(options.seed, k),
             chains=1 if name == "maxwalksat" else options.chains,
             keep_chain=False,
-            start_map=True,
         )
         result: LocalSolution = ALGORITHMS.get(name)(local, sampler_options, progress)
         probability[local.variables] = result.marginals

@@ -7,7 +7,10 @@ For a query atom a and a ground formula f touching it, the contribution is
 with every other atom of f held fixed. When a is alone in its component (every query atom
 of the affordance MLN is), the contributions add up exactly to the log-odds of a:
 log P(a) / (1 - P(a)) = sum_f c_f. Otherwise the other atoms are held at the MAP state (or
-at their rounded marginals) and the decomposition is approximate (``exact`` is False).
+at their rounded marginals): the terms then add up to the log-odds of a *given* those
+values, which the marginal averages over the other atoms' uncertainty, so the two are
+reported side by side (``exact`` is False). The marginal's log-odds come from the result's
+``log_odds`` (accurate where the probability rounds to 0 or 1), never from a rounded P.
 """
 
 from __future__ import annotations
@@ -16,6 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.special import expit
 
 from mlncla.errors import InferenceError
 from mlncla.grounding.network import GroundNetwork
@@ -45,14 +49,28 @@ class Explanation:
     log_odds: float
     exact: bool
     terms: tuple[ExplanationTerm, ...]
+    held: str = "their rounded marginals"  # what the other atoms were held at
+
+    @property
+    def terms_log_odds(self) -> float:
+        """The sum of the terms: the log-odds given the held values (inf if a hard one)."""
+        return float(sum(t.contribution for t in self.terms))
 
     def format(self) -> str:
         """A plain-text account, strongest pull first."""
-        kind = "=" if self.exact else "~"
-        lines = [
-            f"{self.atom}: P = {self.probability:.4f} "
-            f"(log-odds {self.log_odds:+.3f} {kind} sum of the terms below)"
-        ]
+        shown_p = f"{self.probability:.4f}"
+        if np.isfinite(self.log_odds) and shown_p in ("0.0000", "1.0000"):
+            # 4 decimals would read as certainty; show the small side's size instead
+            small = float(expit(-abs(self.log_odds)))
+            shown_p = f"{small:.3g}" if self.log_odds < 0 else f"1 - {small:.3g}"
+        if self.exact:
+            relation = " = sum of the terms below"
+        else:
+            relation = (
+                f"; the terms below sum to {self.terms_log_odds:+.3f} with the other atoms "
+                f"held at {self.held}"
+            )
+        lines = [f"{self.atom}: P = {shown_p} (log-odds {self.log_odds:+.3f}{relation})"]
         if not self.terms:
             lines.append("  no ground formula touches it given the evidence")
         shown = [t for t in self.terms if t.hard or t.contribution != 0]
@@ -117,11 +135,15 @@ def explain(result: InferenceResult, atom: str) -> Explanation:
         terms.append(ExplanationTerm(formula_index, text, float(weights[f]), contribution, hard))
     terms.sort(key=lambda t: -abs(t.contribution))
     p = float(result.probabilities[position])
-    with np.errstate(divide="ignore"):
-        log_odds = (
-            float(np.log(p) - np.log1p(-p)) if 0 < p < 1 else float(np.sign(p - 0.5) * np.inf)
-        )
-    return Explanation(atom, p, log_odds, alone and result.state is None, tuple(terms))
+    if result.log_odds is not None:
+        log_odds = float(result.log_odds[position])
+    else:
+        with np.errstate(divide="ignore"):
+            log_odds = (
+                float(np.log(p) - np.log1p(-p)) if 0 < p < 1 else float(np.sign(p - 0.5) * np.inf)
+            )
+    held_at = "the MAP state" if result.state is not None else "their rounded marginals"
+    return Explanation(atom, p, log_odds, alone and result.state is None, tuple(terms), held_at)
 
 
 def _factor_true(network: GroundNetwork, factor: int, values: NDArray[np.int8]) -> bool:

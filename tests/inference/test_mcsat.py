@@ -1,0 +1,105 @@
+"""MC-SAT against exact enumeration where single-flip samplers cannot move.
+
+Each model's slice solution sets are not connected by single flips (hard ``A <=> B``:
+(0, 0) and (1, 1); hard exactly-one by clauses: (1, 0) and (0, 1); a weight-8
+equivalence), so a sampler passes only if its SampleSAT step really crosses between them.
+Tolerance: 4 standard errors, sqrt(p (1 - p) / n_eff) with n_eff from the chains, plus
+0.01 -- as for every sampler in the conformance suite.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from mlncla.grounding import find_components, ground
+from mlncla.inference import infer
+from mlncla.inference.algorithms import SamplerOptions, run_gibbs, run_mcsat
+from mlncla.inference.exact import solve_exact
+from mlncla.inference.subnetwork import LocalNetwork, select_components
+from mlncla.model import Evidence
+from mlncla.syntax import parse_database, parse_mln
+
+DOMAIN = "item = {I1, I2, I3, I4}\nA(item)\nB(item)\nC(item)\n"
+MODELS = {
+    "hard_equivalence": DOMAIN + "A(x) <=> B(x).\n1.5 A(x)\n-0.4 B(x) ^ C(x)\n0.8 C(x)\n",
+    "hard_exactly_one": DOMAIN + "A(x) v B(x).\n!A(x) v !B(x).\n0.7 A(x)\n1.1 B(x) => C(x)\n",
+    "heavy_equivalence": DOMAIN + "8 A(x) <=> B(x)\n-1.2 A(x)\n0.9 B(x) v C(x)\n",
+}
+QUERY = ["A", "B", "C"]
+
+
+def _local(text: str) -> LocalNetwork:
+    mln = parse_mln(text)
+    evidence = Evidence.from_databases(mln.signature, [parse_database("")], query=QUERY)
+    network = ground(mln, evidence)
+    components = find_components(network)
+    return select_components(network, components, np.arange(components.count), network.mln.weights)
+
+
+def _assert_within_standard_error(estimate, exact, n_eff) -> None:  # type: ignore[no-untyped-def]
+    tolerance = 4 * np.sqrt(exact * (1 - exact) / n_eff) + 0.01
+    assert np.all(np.abs(estimate - exact) <= tolerance), (estimate, exact, tolerance)
+
+
+@pytest.mark.parametrize("gibbs_sweep", [False, True])
+@pytest.mark.parametrize("model", sorted(MODELS))
+def test_mcsat_matches_exact_on_disconnected_solution_sets(model: str, gibbs_sweep: bool) -> None:
+    local = _local(MODELS[model])
+    exact = solve_exact(local).marginals
+    options = SamplerOptions(
+        samples=2000, burn_in=100, seed=5, chains=2, keep_chain=False, gibbs_sweep=gibbs_sweep
+    )
+    solution = run_mcsat(local, options)
+    _assert_within_standard_error(solution.marginals, exact, solution.effective_samples)
+    assert solution.failures == 0
+    assert solution.rhat is not None and np.all(solution.rhat < 1.1)
+
+
+def test_gibbs_alone_cannot_cross_a_hard_equivalence() -> None:
+    # Why MC-SAT is needed: from (0, 0) a single flip breaks the hard formula, so Gibbs
+    # never reaches (1, 1); its chains stay where they start and disagree.
+    local = _local(MODELS["hard_equivalence"])
+    solution = run_gibbs(local, SamplerOptions(samples=400, burn_in=10, seed=1, chains=4))
+    assert solution.rhat is not None and solution.rhat.max() > 1.1
+
+
+@pytest.mark.parametrize("model", sorted(MODELS))
+def test_infer_mcsat_matches_exact(model: str) -> None:
+    mln = parse_mln(MODELS[model])
+    exact = infer(mln, query=QUERY, method="exact").probabilities
+    result = infer(mln, query=QUERY, method="mcsat", samples=2000, seed=9)
+    _assert_within_standard_error(result.probabilities, exact, result.diagnostics.effective_samples)
+    assert not result.diagnostics.warnings
+    assert result.diagnostics.chains == 4
+
+
+def test_auto_sends_near_deterministic_components_to_mcsat() -> None:
+    soft = DOMAIN + "1 A(x) <=> B(x)\n0.5 A(x) ^ C(x)\nB(I1) v B(I2) v B(I3) v B(I4) v A(I1)\n"
+    for text, expected in ((soft, "gibbs"), (MODELS["hard_equivalence"], "mcsat")):
+        mln = parse_mln(text)
+        result = infer(mln, query=QUERY, exact_max_atoms=0, samples=200, seed=1)
+        assert set(result.diagnostics.samplers) == {expected}, text
+
+
+def test_same_seed_same_output_and_different_seeds_differ() -> None:
+    mln = parse_mln(MODELS["heavy_equivalence"])
+    runs = [
+        infer(mln, query=QUERY, method="mcsat", samples=200, seed=seed).probabilities
+        for seed in (4, 4, 5)
+    ]
+    np.testing.assert_array_equal(runs[0], runs[1])
+    assert not np.array_equal(runs[0], runs[2])
+
+
+def test_bad_sampler_options_raise() -> None:
+    from mlncla.errors import InferenceError
+
+    with pytest.raises(InferenceError, match=r"p_walk must be in \[0, 1\), got 1.0"):
+        SamplerOptions(p_walk=1.0)
+    with pytest.raises(InferenceError, match="chains must be >= 1"):
+        SamplerOptions(chains=0)
+    with pytest.raises(InferenceError, match="temperature must be > 0"):
+        SamplerOptions(temperature=0.0)
+    with pytest.raises(InferenceError, match=r"chains must be in 1\.\.64, got 0"):
+        infer(parse_mln(MODELS["hard_equivalence"]), query=QUERY, chains=0)
