@@ -14,8 +14,17 @@ or undecided (kept as factors: open clauses, unknown literals only); all others 
 
 The work follows the number of kept groundings instead of the product of the domains.
 Factors are put back in binding order (first variable slowest, as a plain enumeration would
-give them) and identical one-clause factors merged (:mod:`mlncla.grounding.merge`): per
-formula always, across formulas with ``GroundingOptions(merge_formulas=True)``.
+give them) and identical one-clause factors merged (:mod:`mlncla.grounding.merge`).
+
+Merging, and who relies on what: every factor keeps one formula (``factor_formula``) and a
+multiplicity, which is what learning's count matrices (PLL flip deltas, CLL world counts),
+explanations and the infeasibility message read. So by default identical clauses merge
+only *within* a formula (a multiplicity, exact for counts). Merging *across* formulas, as
+Alchemy does (the smokers' two symmetric clauses become one, 426 instead of 804 clauses at
+N = 100), is opt-in, ``GroundingOptions(merge_formulas=True)``, for inference: a merged
+factor lists its (formula, multiplicity) terms, ``GroundNetwork.factor_weights`` sums them
+(inference reads weights only through it), and ``GroundNetwork.merged_formulas`` tells
+per-formula consumers to refuse such a network.
 """
 
 from __future__ import annotations
@@ -27,12 +36,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mlncla.errors import GroundingError, GroundingLimitError
+from mlncla.grounding.atoms import AtomSets
 from mlncla.grounding.blocks import propagate_blocks
 from mlncla.grounding.evaluate import Layout, evaluate, hard_violation, layout
-from mlncla.grounding.join import AtomSets, ClausePlan, enumerate_clause, plan_clause
+from mlncla.grounding.jobs import TemplateJob, template_jobs
+from mlncla.grounding.join import ClausePlan, enumerate_clause, plan_clause
 from mlncla.grounding.merge import FactorArrays, merge_factors
 from mlncla.grounding.network import GroundNetwork
-from mlncla.grounding.program import FormulaProgram, compile_formula
+from mlncla.grounding.program import FormulaProgram
 from mlncla.model.evidence import Evidence
 from mlncla.model.mln import MLN
 
@@ -80,63 +91,7 @@ class GroundingOptions:
                 )
 
 
-@dataclass(frozen=True)
-class _TemplateJob:
-    """A template and where its formulas sit in the MLN.
-
-    ``mln.with_signature`` lays a template's formulas out contiguously, row-major over the
-    ``+`` variables' domains, so the formula of a binding is
-    ``first + sum_k plus_strides[k] * binding[plus_positions[k]]``.
-    """
-
-    program: FormulaProgram
-    first: int
-    count: int
-    plus_positions: tuple[int, ...]
-    plus_strides: tuple[int, ...]
-    hard: bool
-
-
-def _jobs(mln: MLN, evidence: Evidence) -> list[_TemplateJob]:
-    jobs = []
-    first = 0
-    sizes = mln.template_sizes()
-    for t_index, template in enumerate(mln.templates):
-        program = compile_formula(template.formula, dict(template.variable_domains), evidence.index)
-        positions = tuple(program.variables.index(v) for v in template.plus_variables)
-        pool = [program.variable_sizes[p] for p in positions]
-        strides = [int(np.prod(pool[k + 1 :], dtype=np.int64)) for k in range(len(pool))]
-        count = int(np.prod(pool, dtype=np.int64))
-        _check_layout(mln, first, count, sizes[t_index], template.plus_variables, evidence)
-        jobs.append(_TemplateJob(program, first, count, positions, tuple(strides), template.hard))
-        first += count
-    return jobs
-
-
-def _check_layout(
-    mln: MLN, first: int, count: int, size: int, plus: tuple[str, ...], evidence: Evidence
-) -> None:
-    """The template's formulas must be contiguous and in expansion order (as
-    ``MLN.with_signature`` makes them); the ends are checked, which catches a reordering."""
-    if count != size:
-        raise AssertionError("formulas are not laid out as their templates expand")
-    if count == 0 or not plus:
-        return
-    formulas = mln.formulas
-    template = formulas[first].template
-    domains = dict(mln.templates[template].variable_domains)
-    expected_first = tuple((v, evidence.signature.domain(domains[v]).constants[0]) for v in plus)
-    expected_last = tuple((v, evidence.signature.domain(domains[v]).constants[-1]) for v in plus)
-    last = formulas[first + count - 1]
-    if (
-        formulas[first].binding != expected_first
-        or last.binding != expected_last
-        or last.template != template
-    ):
-        raise AssertionError("formulas are not laid out as their templates expand")
-
-
-def _plans(jobs: list[_TemplateJob], sets: AtomSets) -> list[list[ClausePlan]]:
+def _plans(jobs: list[TemplateJob], sets: AtomSets) -> list[list[ClausePlan]]:
     return [
         [plan_clause(job.program, c, sets) for c in range(len(job.program.clauses))]
         if job.program.bindings and not job.program.always_true
@@ -145,7 +100,7 @@ def _plans(jobs: list[_TemplateJob], sets: AtomSets) -> list[list[ClausePlan]]:
     ]
 
 
-def _estimates(jobs: list[_TemplateJob], plans: list[list[ClausePlan]]) -> list[int]:
+def _estimates(jobs: list[TemplateJob], plans: list[list[ClausePlan]]) -> list[int]:
     """Candidate groundings x literals per template, as the joins will enumerate them."""
     return [
         round(sum(p.estimate for p in job_plans) * max(job.program.literal_count, 1))
@@ -166,7 +121,7 @@ def estimate_groundings(mln: MLN, evidence: Evidence) -> int:
     >>> estimate_groundings(mln, Evidence.from_databases(mln.signature, [], query=["S"]))
     18
     """
-    jobs = _jobs(mln.with_signature(evidence.signature), evidence)
+    jobs = template_jobs(mln.with_signature(evidence.signature), evidence)
     sets = AtomSets(evidence.values, evidence.index)
     return sum(_estimates(jobs, _plans(jobs, sets)))
 
@@ -230,7 +185,7 @@ def ground(mln: MLN, evidence: Evidence, options: GroundingOptions | None = None
     """
     options = options or GroundingOptions()
     mln = mln.with_signature(evidence.signature)
-    jobs = _jobs(mln, evidence)
+    jobs = template_jobs(mln, evidence)
     values, block_ptr, block_atoms = propagate_blocks(evidence)
     sets = AtomSets(values, evidence.index)
     plans = _plans(jobs, sets)
@@ -294,7 +249,7 @@ class _Kept:
 
 def _ground_template(
     mln: MLN,
-    job: _TemplateJob,
+    job: TemplateJob,
     plans: list[ClausePlan],
     sets: AtomSets,
     values: NDArray[np.int8],
