@@ -352,3 +352,32 @@ def test_negative_unit_clauses_fold_into_positive_ones() -> None:
     p_merged = infer(mln, evidence, query=["S"], grounding=options).probability("S(A)")
     assert p_merged == pytest.approx(infer(mln, evidence, query=["S"]).probability("S(A)"))
     assert p_merged == pytest.approx(1 / (1 + np.exp(-1.25)))
+
+
+@pytest.mark.parametrize(("block", "keep"), [(5, 3), (16, 1000), (1 << 24, 1 << 22)])
+def test_evidence_scans_in_small_blocks_agree(
+    monkeypatch: pytest.MonkeyPatch, block: int, keep: int
+) -> None:
+    # tiny scan blocks and keep budgets take the multi-block, strided (constant in a later
+    # argument) and read-again paths that full-size evidence arrays take
+    from mlncla.grounding import atoms
+
+    monkeypatch.setattr(atoms, "_BLOCK", block)
+    monkeypatch.setattr(atoms, "_KEEP", keep)
+    rng = np.random.default_rng(7)
+    people = [f"P{i}" for i in range(8)]
+    mln = parse_mln(
+        "person = {" + ", ".join(people) + "}\nF(person, person)\nS(person)\n"
+        "0.7 !F(x, y) v !F(y, z) v F(x, z)\n1.1 !F(x, P3) v S(x)\n-0.4 F(P2, y) ^ S(y) => S(P2)\n"
+        "0.9 !F(x, x) v !S(x)\n"
+    )
+    lines = [f"F({a}, {b})" for a in people for b in people if rng.random() < 0.3]
+    lines += [f"{rng.choice(['', '!', '?'])}S({p})" for p in people if rng.random() < 0.6]
+    evidence = Evidence.from_databases(
+        mln.signature, [parse_database("\n".join(lines) + "\n")], query=["S"]
+    )
+    network = ground(mln, evidence, GroundingOptions(chunk_literals=11))
+    factors, true_counts, false_counts = naive_ground(mln, evidence)
+    assert _factor_keys(network, len(mln)) == factors
+    assert network.true_counts.tolist() == true_counts
+    assert network.false_counts.tolist() == false_counts

@@ -75,9 +75,10 @@ class AtomSets:
         total = 0
         found: list[NDArray[np.int64]] | None = []
         for start, block in self._blocks(view):
-            positions = _differing(block, satisfying)
-            total += len(positions)
-            if found is not None and total <= _KEEP:
+            budget = _KEEP - total if found is not None else 0
+            count, positions = _differing(block, satisfying, budget)
+            total += count
+            if found is not None and positions is not None and total <= _KEEP:
                 found.append(positions + start)
             else:
                 found = None
@@ -100,7 +101,11 @@ class AtomSets:
         view = self._view(lit)
         if key not in self._found:
             satisfying = 1 if lit.positive else 0
-            pieces = [_differing(block, satisfying) + start for start, block in self._blocks(view)]
+            pieces = []
+            for start, block in self._blocks(view):
+                _, positions = _differing(block, satisfying, block.size)
+                assert positions is not None
+                pieces.append(positions + start)
             self._found[key] = np.concatenate(pieces)
         flat = self._found.pop(key)
         axes = [np.asarray(a, dtype=np.int64) for a in np.unravel_index(flat, view.shape)]
@@ -116,8 +121,11 @@ class AtomSets:
         return self._members[key]
 
 
-def _differing(block: NDArray[np.int8], value: int) -> NDArray[np.int64]:
-    """Positions in a flat evidence block whose value is not ``value``.
+def _differing(
+    block: NDArray[np.int8], value: int, limit: int
+) -> tuple[int, NDArray[np.int64] | None]:
+    """How many positions of a flat evidence block do not hold ``value``, and which (None
+    when there are more than ``limit``: the caller only needs the count).
 
     Closed-world evidence is mostly one value, so the block is first compared eight atoms
     at a time as 64-bit words; only the words that differ are looked at byte by byte.
@@ -127,9 +135,11 @@ def _differing(block: NDArray[np.int8], value: int) -> NDArray[np.int64]:
     words = np.ascontiguousarray(block[:whole]).view(np.uint64)
     hot = np.flatnonzero(words != pattern)
     if len(hot) * 4 > len(words):  # dense: a plain byte comparison is as fast
-        return np.flatnonzero(block != value).astype(np.int64)
+        mask = block != value
+        count = int(np.count_nonzero(mask))
+        return count, np.flatnonzero(mask).astype(np.int64) if count <= limit else None
     candidates = (hot[:, None] * 8 + np.arange(8)).reshape(-1)
     tail = np.arange(whole, len(block), dtype=np.int64)
     candidates = np.concatenate((candidates, tail)).astype(np.int64)
     selected: NDArray[np.int64] = candidates[block[candidates] != value]
-    return selected
+    return len(selected), selected if len(selected) <= limit else None
