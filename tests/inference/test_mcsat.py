@@ -11,14 +11,17 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
 
 from mlncla.grounding import find_components, ground
+from mlncla.grounding.reference import enumerate_marginals
 from mlncla.inference import infer
 from mlncla.inference.algorithms import SamplerOptions, run_gibbs, run_mcsat
 from mlncla.inference.exact import solve_exact
 from mlncla.inference.subnetwork import LocalNetwork, select_components
 from mlncla.model import Evidence
 from mlncla.syntax import parse_database, parse_mln
+from tests.random_models import evidence_text, model_text
 
 DOMAIN = "item = {I1, I2, I3, I4}\nA(item)\nB(item)\nC(item)\n"
 MODELS = {
@@ -103,3 +106,18 @@ def test_bad_sampler_options_raise() -> None:
         SamplerOptions(temperature=0.0)
     with pytest.raises(InferenceError, match=r"chains must be in 1\.\.64, got 0"):
         infer(parse_mln(MODELS["hard_equivalence"]), query=QUERY, chains=0)
+
+
+@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(model=model_text(allow_hard=True), db=evidence_text(max_unknown=8))
+def test_mcsat_matches_brute_force_on_random_models(model: str, db: str) -> None:
+    mln = parse_mln(model)
+    query = ["P", "Q", "R", "S"]
+    evidence = Evidence.from_databases(mln.signature, [parse_database(db)], query=query)
+    try:
+        expected = enumerate_marginals(mln, evidence)
+    except ValueError:  # the hard formulas admit no world
+        return
+    result = infer(mln, evidence, query=query, method="mcsat", samples=2000, seed=3)
+    exact = np.array([expected[name] for name in result.names()])
+    _assert_within_standard_error(result.probabilities, exact, result.diagnostics.effective_samples)
