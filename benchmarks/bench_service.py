@@ -15,7 +15,9 @@ the last is answered: 8 requests always in flight, so latencies include queueing
 *paced* (every client sends one request every ``PACE`` seconds, as a robot's perception
 loop does; latencies are then mostly service time). Reported per run: errors (non-2xx
 answers and exceptions), lost steps (steps answered 201 but missing from the history, or
-their objects missing from the knowledge), and p50/p99 latencies seen by the clients.
+their objects missing from the knowledge), p50/p99 latencies seen by the clients, and
+the server's own compute time per uncached query and per step (``wall_time`` in the
+answers: no HTTP, no queueing), which depends less on how loaded the machine is.
 """
 
 from __future__ import annotations
@@ -124,6 +126,7 @@ def run(cache: int, pace: float | None) -> dict[str, Any]:
                 warm.post("/query", json=work[1][1]).raise_for_status()
             lock = threading.Lock()
             latencies: dict[str, list[float]] = {"query": [], "step": []}
+            computed: dict[str, list[float]] = {"query": [], "step": []}  # server-side
             errors: list[str] = []
             accepted: list[str] = []
             cached = 0
@@ -156,10 +159,14 @@ def run(cache: int, pace: float | None) -> dict[str, Any]:
                         with lock:
                             if response.is_success:
                                 latencies[kind].append(elapsed)
+                                answer = response.json()
                                 if kind == "step":
                                     accepted.append(body["evidence_name"])
-                                elif response.json()["cached"]:
+                                    computed[kind].append(answer["wall_time"])
+                                elif answer["cached"]:
                                     cached += 1
+                                else:
+                                    computed[kind].append(answer["wall_time"])
                             else:
                                 errors.append(f"{kind}: {response.status_code} {response.text}")
 
@@ -199,6 +206,9 @@ def run(cache: int, pace: float | None) -> dict[str, Any]:
         "queries_answered_from_cache": cached,
         "query_22_test_objects": _percentiles(latencies["query"]),
         "step_5_objects": _percentiles(latencies["step"]),
+        # the server's own compute time (no HTTP, no queueing; uncached queries only)
+        "server_compute_query": _percentiles(computed["query"]),
+        "server_compute_step": _percentiles(computed["step"]),
     }
 
 
@@ -222,7 +232,9 @@ def main() -> None:
             f"query p50 {result['query_22_test_objects']['p50_s'] * 1000:.1f} ms "
             f"p99 {result['query_22_test_objects']['p99_s'] * 1000:.1f} ms; "
             f"step p50 {result['step_5_objects']['p50_s'] * 1000:.1f} ms "
-            f"p99 {result['step_5_objects']['p99_s'] * 1000:.1f} ms"
+            f"p99 {result['step_5_objects']['p99_s'] * 1000:.1f} ms; server compute p50: "
+            f"query {result['server_compute_query'].get('p50_s', 0) * 1000:.1f} ms, "
+            f"step {result['server_compute_step']['p50_s'] * 1000:.1f} ms"
         )
     path = write_report("service", results)
     print(f"wrote {path} (cpus: {os.cpu_count()})")
