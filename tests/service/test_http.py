@@ -9,6 +9,7 @@ from pathlib import Path
 import pytest
 
 from mlncla.cli import main
+from mlncla.service import app as app_module
 from mlncla.store import KnowledgeBase
 from mlncla.syntax import load_database
 from tests.service.conftest import Service
@@ -267,3 +268,20 @@ def test_bodies_that_are_not_json_or_too_large_while_streaming(small_service: Se
     assert streamed.status_code == 413
     assert streamed.json()["error"] == "RequestTooLargeError"
     assert client.get("/health").json()["step"] == 0
+
+
+def test_an_internal_error_is_a_json_500(
+    service: Service, monkeypatch: pytest.MonkeyPatch, caplog: pytest.LogCaptureFixture
+) -> None:
+    def broken(*args: object) -> None:
+        raise RuntimeError("injected bug")
+
+    monkeypatch.setattr(app_module, "explain", broken)
+    response = service.client.post(
+        "/query", json={"evidence": ["IsA(Cup, Container)"], "explain": ["HasAffordance(Cup,Sit)"]}
+    )
+    assert response.status_code == 500
+    body = response.json()
+    assert body["error"] == "InternalError"
+    assert body["message"] == "internal error: RuntimeError: injected bug"
+    assert "GET /history" in body["hint"]

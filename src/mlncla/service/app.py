@@ -183,7 +183,8 @@ def create_app(path: str | Path, options: ServiceOptions | None = None) -> FastA
             MlnclaError(
                 f"internal error: {type(error).__name__}: {error}",
                 hint="this is a bug in mlncla, not in the request; the server log has the "
-                "traceback (please report it); the knowledge base is unchanged",
+                "traceback (please report it). A step is stored whole or not at all: "
+                "GET /history shows whether it was",
             )
         )
         body["error"] = "InternalError"
