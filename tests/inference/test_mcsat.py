@@ -121,3 +121,22 @@ def test_mcsat_matches_brute_force_on_random_models(model: str, db: str) -> None
     result = infer(mln, evidence, query=query, method="mcsat", samples=2000, seed=3)
     exact = np.array([expected[name] for name in result.names()])
     _assert_within_standard_error(result.probabilities, exact, result.diagnostics.effective_samples)
+
+
+def test_progress_runs_once_over_every_sampled_group() -> None:
+    # one component is near-deterministic (MC-SAT), the other is not (Gibbs)
+    text = DOMAIN + "A(I1) <=> B(I1).\n0.5 A(I1) ^ C(I1)\n0.7 A(I2) v B(I2) v C(I2)\n"
+    calls: list[tuple[int, int]] = []
+    result = infer(
+        parse_mln(text),
+        query=QUERY,
+        exact_max_atoms=0,
+        samples=100,
+        burn_in=10,
+        seed=2,
+        progress=lambda done, total: calls.append((done, total)),
+    )
+    assert set(result.diagnostics.samplers) == {"gibbs", "mcsat"}
+    done = [d for d, _ in calls]
+    assert done == sorted(done)
+    assert calls[-1][0] == calls[-1][1] == 2 * 4 * (10 + 25)

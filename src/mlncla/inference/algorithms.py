@@ -50,7 +50,19 @@ Progress = Callable[[int, int], None] | None
 
 @dataclass(frozen=True, kw_only=True)
 class SamplerOptions:
-    """Options of the approximate algorithms (the engine builds them from its own)."""
+    """Options of the approximate algorithms (the engine builds them from its own).
+
+    Raises
+    ------
+    InferenceError
+        ``samples`` or ``chains`` below 1, negative ``burn_in``, ``p_walk`` outside
+        [0, 1), or a non-positive ``temperature``.
+
+    Examples
+    --------
+    >>> SamplerOptions(samples=500, chains=2).p_walk
+    0.5
+    """
 
     samples: int = 1000  # kept samples, in total over the chains
     burn_in: int = 100  # per chain
@@ -176,7 +188,28 @@ def _run_chains(local, options, progress, step):  # type: ignore[no-untyped-def]
 def run_mcsat(
     local: LocalNetwork, options: SamplerOptions, progress: Progress = None
 ) -> LocalSolution:
-    """MC-SAT with the Metropolis-corrected SampleSAT step (:mod:`mlncla.inference.mcsat`)."""
+    """MC-SAT with the Metropolis-corrected SampleSAT step (:mod:`mlncla.inference.mcsat`).
+
+    Parameters
+    ----------
+    local
+        The components to sample, as one local network.
+    options
+        Samples, burn-in, chains, seed and the SampleSAT settings.
+    progress
+        Called as ``progress(done, total)`` in iterations over all chains.
+
+    Returns
+    -------
+    LocalSolution
+        Rao-Blackwellised marginals and their log-odds, batch-means n_eff, split-R-hat,
+        the last world, and the worlds themselves if ``options.keep_chain``.
+
+    Raises
+    ------
+    HardConstraintError
+        If WalkSAT finds no world satisfying the hard formulas to start from.
+    """
     visits = options.walk_steps if options.walk_steps is not None else local.n_variables + 10
     temperature = options.temperature or default_temperature(local.n_variables)
     max_excursion = options.max_excursion or 100 * local.n_variables + 1000
@@ -200,7 +233,7 @@ def run_mcsat(
 def run_gibbs(
     local: LocalNetwork, options: SamplerOptions, progress: Progress = None
 ) -> LocalSolution:
-    """Gibbs sampling (:mod:`mlncla.inference.gibbs`)."""
+    """Gibbs sampling (:mod:`mlncla.inference.gibbs`); as :func:`run_mcsat` otherwise."""
     return _run_chains(local, options, progress, gibbs_sweeps)
 
 

@@ -32,6 +32,7 @@ from mlncla.grounding import (
     ground,
 )
 from mlncla.inference.algorithms import ALGORITHMS, LocalSolution, SamplerOptions
+from mlncla.inference.chains import per_chain_samples
 from mlncla.inference.exact import solve_exact
 from mlncla.inference.result import Diagnostics, InferenceResult
 from mlncla.inference.subnetwork import LocalNetwork, select_components
@@ -221,6 +222,10 @@ def infer(
     sampled = needed[~exact_mask]
     groups = _sampler_groups(options.method, network, components, sampled, w)
     warnings: list[str] = []
+    # one progress bar over all groups: each group's count is offset by the ones before
+    per_group = options.chains * (
+        options.burn_in + per_chain_samples(options.samples, options.chains)
+    )
     for k, (name, group) in enumerate(groups):
         local = select_components(network, components, group, w)
         sampler_options = SamplerOptions(
@@ -230,7 +235,13 @@ def infer(
             chains=1 if name == "maxwalksat" else options.chains,
             keep_chain=False,
         )
-        result: LocalSolution = ALGORITHMS.get(name)(local, sampler_options, progress)
+        report = None
+        if progress is not None:
+
+            def report(done: int, _total: int, offset: int = k * per_group) -> None:
+                progress(offset + done, len(groups) * per_group)
+
+        result: LocalSolution = ALGORITHMS.get(name)(local, sampler_options, report)
         probability[local.variables] = result.marginals
         state[local.variables] = result.state
         n_eff[local.variables] = result.effective_samples
@@ -254,7 +265,9 @@ def infer(
         factors=network.factor_count,
         clauses=network.clause_count,
         literals=network.literal_count,
-        samples=0 if is_map or not len(sampled) else options.samples,
+        samples=0
+        if is_map or not len(sampled)
+        else options.chains * per_chain_samples(options.samples, options.chains),
         burn_in=0 if is_map or not len(sampled) else options.burn_in,
         unsatisfied_hard=unsatisfied,
         effective_samples=n_eff[query_vars],
