@@ -15,11 +15,12 @@ from mlncla.errors import (
     GroundingError,
     GroundingLimitError,
     HardConstraintError,
+    SemanticError,
 )
 from mlncla.grounding import GroundingOptions, GroundNetwork, estimate_groundings, ground
 from mlncla.grounding.blocks import propagate_blocks
 from mlncla.grounding.reference import FactorKey, naive_ground
-from mlncla.model import Evidence
+from mlncla.model import MLN, Evidence
 from mlncla.syntax import parse_database, parse_mln
 from tests.grounding.test_ground import _factor_keys
 from tests.random_models import ATOMS, HEADER, formula_text
@@ -57,7 +58,7 @@ def model(draw: st.DrawFn) -> str:
         text = draw(formula())
         try:
             parse_mln(HEADER + EXTRA + "1 " + text + "\n")
-        except Exception:  # a variable without a typed occurrence: not a valid formula
+        except SemanticError:  # a variable without a typed occurrence: not a valid formula
             assume(False)
         if draw(st.integers(0, 4)) == 0:
             lines.append(text + ".")
@@ -88,7 +89,7 @@ def evidence_case(draw: st.DrawFn) -> tuple[str, list[str], list[str]]:
     return text, query, open_world
 
 
-def _build(model_text: str, case: tuple[str, list[str], list[str]]) -> tuple[object, Evidence]:
+def _build(model_text: str, case: tuple[str, list[str], list[str]]) -> tuple[MLN, Evidence]:
     mln = parse_mln(model_text)
     text, query, open_world = case
     try:
@@ -122,24 +123,24 @@ def test_join_grounding_equals_naive_grounding(
         propagated = _propagated(evidence)
     except HardConstraintError:
         with pytest.raises(HardConstraintError):
-            ground(mln, evidence)  # type: ignore[arg-type]
+            ground(mln, evidence)
         return
-    factors, true_counts, false_counts = naive_ground(mln, propagated)  # type: ignore[arg-type]
-    expanded = mln.with_signature(evidence.signature)  # type: ignore[attr-defined]
+    factors, true_counts, false_counts = naive_ground(mln, propagated)
+    expanded = mln.with_signature(evidence.signature)
     violated = any(h and f for h, f in zip(expanded.hard.tolist(), false_counts, strict=True))
     options = GroundingOptions(chunk_literals=chunk)
     if violated:
         with pytest.raises(HardConstraintError, match="evidence violates the hard formula"):
-            ground(mln, evidence, options)  # type: ignore[arg-type]
+            ground(mln, evidence, options)
         return
-    network = ground(mln, evidence, options)  # type: ignore[arg-type]
+    network = ground(mln, evidence, options)
     assert _factor_keys(network, len(expanded)) == factors
     single = sum(1 for counter in factors for key in counter if len(key) == 1)
     multi = sum(n for counter in factors for key, n in counter.items() if len(key) > 1)
     assert network.factor_count == single + multi  # identical one-clause ones merged
     assert network.true_counts.tolist() == true_counts
     assert network.false_counts.tolist() == false_counts
-    merged = ground(mln, evidence, GroundingOptions(chunk_literals=chunk, merge_formulas=True))  # type: ignore[arg-type]
+    merged = ground(mln, evidence, GroundingOptions(chunk_literals=chunk, merge_formulas=True))
     expected_clauses = _naive_weighted_clauses(factors, expanded.hard)
     assert _weighted_clauses(merged) == {
         k: Counter({f: m for f, m in t.items() if m}) for k, t in expected_clauses.items()
@@ -260,7 +261,7 @@ Friends(person, person)
 """
 
 
-def _smokers(db: str) -> tuple[object, Evidence]:
+def _smokers(db: str) -> tuple[MLN, Evidence]:
     mln = parse_mln(SMOKERS)
     return mln, Evidence.from_databases(
         mln.signature, [parse_database(db)], query=["Smokes", "Cancer"]
@@ -271,8 +272,8 @@ def test_estimate_follows_the_evidence_not_the_domains() -> None:
     mln, evidence = _smokers("Friends(P0, P1)\nFriends(P1, P0)\n")
     # Friends is closed world: only its 2 true atoms can make the last two clauses open;
     # the first clause's candidates are the 10 people (Smokes is open)
-    assert estimate_groundings(mln, evidence) == 10 * 2 + 2 * (2 * 3)  # type: ignore[arg-type]
-    network = ground(mln, evidence, GroundingOptions(max_literals=40))  # type: ignore[arg-type]
+    assert estimate_groundings(mln, evidence) == 10 * 2 + 2 * (2 * 3)
+    network = ground(mln, evidence, GroundingOptions(max_literals=40))
     assert network.factor_count == 10 + 2 + 2
     assert network.true_counts.tolist() == [0.0, 98.0, 98.0]
 
@@ -280,7 +281,7 @@ def test_estimate_follows_the_evidence_not_the_domains() -> None:
 def test_limit_error_names_the_estimate_and_the_flag() -> None:
     mln, evidence = _smokers("")  # nothing listed: Friends is open world, no join applies
     with pytest.raises(GroundingLimitError) as info:
-        ground(mln, evidence, GroundingOptions(max_literals=10))  # type: ignore[arg-type]
+        ground(mln, evidence, GroundingOptions(max_literals=10))
     text = str(info.value)
     assert "about 620 literals, above the limit of 10" in text
     assert "--max-ground-literals" in text and "max_literals" in text
@@ -288,8 +289,8 @@ def test_limit_error_names_the_estimate_and_the_flag() -> None:
 
 def test_identical_clauses_of_different_formulas_merge_on_request() -> None:
     mln, evidence = _smokers("Friends(P0, P1)\nFriends(P1, P0)\nCancer(P0)\n")
-    plain = ground(mln, evidence)  # type: ignore[arg-type]
-    merged = ground(mln, evidence, GroundingOptions(merge_formulas=True))  # type: ignore[arg-type]
+    plain = ground(mln, evidence)
+    merged = ground(mln, evidence, GroundingOptions(merge_formulas=True))
     assert not plain.merged_formulas and merged.merged_formulas
     # formula 2 at (P0, P1) and formula 3 at (P1, P0) give !S(P0) v S(P1), and vice versa
     assert plain.factor_count == 9 + 4 and merged.factor_count == 9 + 2
