@@ -75,6 +75,19 @@ _ERRORS: dict[int | str, dict[str, Any]] = {
 }
 
 
+_DESCRIPTION = """
+Evidence is Alchemy `.db` text or a JSON list of ground atoms (item *i* is line *i + 1*);
+formulas are `.mln` text, parsed against the knowledge base's declarations. Name them
+(`evidence_name`, `formulas_name`) and errors point at `name:line:col`, exactly as
+`mlncla kb learn` does for a file of that name.
+
+Every step is one serialisable transaction: a step is computed on the last step (its
+*base*) and recomputed if another writer got there first, or refused with 409 if the
+request pinned its `base`. A bad request is a 4xx answer with an `ErrorBody` (message,
+hint, file, line, column, and `text`, what the CLI prints) and changes nothing.
+"""
+
+
 class RequestTooLargeError(MlnclaError, ValueError):
     """A request body is larger than ``ServiceOptions.max_body_bytes``."""
 
@@ -159,6 +172,7 @@ def create_app(path: str | Path, options: ServiceOptions | None = None) -> FastA
         title="mlncla knowledge base",
         version=__version__,
         summary="Cumulative learning (MLN-CLA) and zero-shot queries over one knowledge base",
+        description=_DESCRIPTION,
         lifespan=lifespan,
         responses=_ERRORS,
     )

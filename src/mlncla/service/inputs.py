@@ -84,9 +84,9 @@ def parse_formulas(text: str, name: str, signature: Signature) -> MLN:
         With ``name:line:col``.
     """
     for number, line in enumerate(text.splitlines(), start=1):
-        stripped = line.lstrip()
-        if stripped.startswith("#include"):
-            column = len(line) - len(stripped) + 1
+        found = line.find("#include")  # anywhere, even where the grammar would not take it
+        if found >= 0:
+            column = found + 1
             raise ServiceInputError(
                 "#include is not allowed in formulas sent to the service",
                 span=SourceSpan(name, number, column, column + len("#include"), line),
