@@ -28,13 +28,18 @@ MODELS = {
     "hard_equivalence": DOMAIN + "A(x) <=> B(x).\n1.5 A(x)\n-0.4 B(x) ^ C(x)\n0.8 C(x)\n",
     "hard_exactly_one": DOMAIN + "A(x) v B(x).\n!A(x) v !B(x).\n0.7 A(x)\n1.1 B(x) => C(x)\n",
     "heavy_equivalence": DOMAIN + "8 A(x) <=> B(x)\n-1.2 A(x)\n0.9 B(x) v C(x)\n",
+    # an exactly-one block tied to A by a hard equivalence: swaps and flips together
+    "block_and_hard": DOMAIN
+    + "face = {F1, F2, F3}\nRoll(item, face!)\nRoll(x, F1) <=> A(x).\n"
+    + "0.6 Roll(x, F2) ^ B(x)\n1.3 A(x) v B(x)\n-0.5 Roll(x, F3) ^ C(x)\n",
 }
 QUERY = ["A", "B", "C"]
 
 
 def _local(text: str) -> LocalNetwork:
     mln = parse_mln(text)
-    evidence = Evidence.from_databases(mln.signature, [parse_database("")], query=QUERY)
+    query = [*QUERY, "Roll"] if "Roll" in text else QUERY
+    evidence = Evidence.from_databases(mln.signature, [parse_database("")], query=query)
     network = ground(mln, evidence)
     components = find_components(network)
     return select_components(network, components, np.arange(components.count), network.mln.weights)
