@@ -121,3 +121,52 @@ def test_gradients_equal_finite_differences(model: str, db: str, seed: int) -> N
         PseudoLikelihood.from_worlds(mln, [world]),
     ):
         _check_derivatives(Penalized(objective, x.copy(), free, mean, stdev), x)
+
+
+def _summed(atoms, formulas, deltas):  # type: ignore[no-untyped-def]
+    table: dict[tuple[int, int], float] = {}
+    for a, f, d in zip(atoms.tolist(), formulas.tolist(), deltas.tolist(), strict=True):
+        table[(a, f)] = table.get((a, f), 0.0) + d
+    return {k: v for k, v in table.items() if v != 0.0}
+
+
+PLUS_MODEL = (
+    "t = {A, B, C}\nc = {X, Y}\nP(t)\nQ(t, c)\nR(t, t)\n"
+    "1 P(x) => Q(x, +k)\n1 Q(x, +k) ^ R(x, y) => Q(y, +j)\nR(x, y) => R(y, x).\n"
+)
+
+
+@SETTINGS
+@given(
+    model=st.one_of(
+        model_text(allow_hard=True),
+        st.just(PLUS_MODEL),
+        st.just(PLUS_MODEL.replace("R(x, y) => R(y, x).", "-0.5 R(x, y) => R(y, x)")),
+    ),
+    seed=st.integers(0, 2**16),
+)
+def test_compiled_flip_deltas_equal_the_vectorised_twin(model: str, seed: int) -> None:
+    from mlncla.errors import HardConstraintError
+    from mlncla.learning.pll import _flip_deltas, _flip_deltas_reference
+
+    mln = parse_mln(model)
+    rng = np.random.default_rng(seed)
+    lines = []
+    for decl in mln.signature.predicates:
+        pools = [mln.signature.domain(d).constants or ("A", "B") for d in decl.domains]
+        for args in itertools.product(*pools):
+            if rng.random() < 0.5:
+                lines.append(f"{decl.name}({', '.join(args)})")
+    db = parse_database("\n".join(lines) + "\n") if lines else parse_database("")
+    world = training_worlds(mln, [db])[0]
+    mln = mln.with_signature(world.signature)
+    try:
+        expected = _flip_deltas_reference(mln, world)
+    except HardConstraintError as error:
+        with pytest.raises(HardConstraintError) as raised:
+            _flip_deltas(mln, world)
+        assert str(raised.value) == str(error)
+        return
+    found = _flip_deltas(mln, world)
+    assert _summed(*found[:3]) == _summed(*expected[:3])
+    np.testing.assert_array_equal(found[3], expected[3])

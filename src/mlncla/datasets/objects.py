@@ -12,6 +12,8 @@ from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from mlncla.model.evidence import Database, GroundLiteral
 from mlncla.model.mln import MLN
 from mlncla.model.signature import Domain
@@ -63,6 +65,43 @@ class ObjectDataset:
         return Database(
             tuple(lit for lit in self.test.literals if keep is None or lit.predicate in keep)
         )
+
+    def synthetic(self, count: int, *, seed: int = 0, noise: float = 0.1) -> Database:
+        """``count`` synthetic training objects ``S1``, ``S2``, ...: each copies the atoms
+        of a random training object, and each of its non-query atoms is, with probability
+        ``noise``, replaced by another constant of the same argument (another visual
+        attribute, weight bin, ...). For learning at scale; the query atoms stay those of
+        the copied object.
+
+        >>> data = load_object_dataset(Path(__file__).parent / "zhu2014",
+        ...                            model="affordance.mln", query="HasAffordance")
+        >>> db = data.synthetic(3, seed=1)
+        >>> sorted({lit.args[0] for lit in db.literals})
+        ['S1', 'S2', 'S3']
+
+        Raises
+        ------
+        ValueError
+            If ``count`` < 1 or ``noise`` is not in [0, 1].
+        """
+        if count < 1 or not 0.0 <= noise <= 1.0:
+            raise ValueError(f"count must be >= 1 and noise in [0, 1] (got {count}, {noise})")
+        rng = np.random.default_rng(seed)
+        names = self.train_objects
+        literals: list[GroundLiteral] = []
+        for k, pick in enumerate(rng.integers(len(names), size=count), start=1):
+            name = f"S{k}"
+            seen: set[tuple[str, tuple[str, ...]]] = set()
+            for lit in self.train[names[pick]].literals:
+                args = (name, *lit.args[1:])
+                if lit.predicate != self.query and len(args) > 1 and rng.random() < noise:
+                    domain = self.mln.signature.predicate(lit.predicate).domains[-1]
+                    constants = self.mln.signature.domain(domain).constants
+                    args = (name, *lit.args[1:-1], constants[rng.integers(len(constants))])
+                if (lit.predicate, args) not in seen:
+                    seen.add((lit.predicate, args))
+                    literals.append(GroundLiteral(lit.predicate, args, lit.truth))
+        return Database(tuple(literals))
 
     def true_atoms(self) -> frozenset[str]:
         """``"Pred(A,B)"`` names of the true query atoms of the test objects."""

@@ -14,6 +14,15 @@ a step is estimated from the gradients at both ends.
   there for comparison with Alchemy.
 
 Each returns an :class:`OptimizerResult` with the objective after every iteration.
+
+**Stopping rule, relative to the objective's scale.** Weight i has converged when
+|g_i| <= tol * max(1, -H_ii): its diagonal-Newton step is below ``tol`` (1e-6) once its
+curvature passes 1, an absolute gradient test below that. The curvature grows with the
+data, so the rule keeps the same precision *in the weights* from 5 objects to 20,000,
+where an absolute gradient test stops being reachable in floating point (the gradient
+sums hundreds of thousands of terms); a rare formula, with little curvature, is still
+held to a tight gradient. A sampled gradient is only known up to its Monte Carlo error:
+there, within three standard errors of zero also counts.
 """
 
 from __future__ import annotations
@@ -35,7 +44,7 @@ __all__ = ["OPTIMIZERS", "OptimizerOptions", "OptimizerResult"]
 @dataclass(frozen=True, kw_only=True)
 class OptimizerOptions:
     max_iterations: int = 1000
-    gradient_tolerance: float = 1e-6  # stop when max |gradient| is below this
+    gradient_tolerance: float = 1e-6  # per weight, relative to its curvature (see above)
     learning_rate: float = 0.01  # perceptron only
 
 
@@ -86,9 +95,21 @@ def lbfgs(
     )
     g = problem.value_and_gradient(result.x)[1]
     norm = float(np.max(np.abs(g))) if len(g) else 0.0
-    return OptimizerResult(
-        result.x, trace, norm <= options.gradient_tolerance, int(result.nit), norm
-    )
+    converged = _converged(problem, result.x, g, -problem.hessian_diagonal(result.x), options)
+    return OptimizerResult(result.x, trace, converged, int(result.nit), norm)
+
+
+def _converged(
+    problem: Penalized,
+    x: NDArray[np.float64],
+    g: NDArray[np.float64],
+    curvature: NDArray[np.float64],
+    options: OptimizerOptions,
+) -> bool:
+    """The stopping rule of the module docstring."""
+    tolerance = options.gradient_tolerance * np.maximum(curvature, 1.0)
+    tolerance = np.maximum(tolerance, 3.0 * problem.gradient_error(x))
+    return bool(np.all(np.abs(g) <= tolerance))
 
 
 def _scaled_steps(
@@ -109,14 +130,11 @@ def _scaled_steps(
     iterations = 0
     converged = False
     for iterations in range(1, options.max_iterations + 1):
-        # A sampled gradient is only known up to its Monte Carlo error: converged when
-        # every entry is within three standard errors of zero.
-        tolerance = np.maximum(options.gradient_tolerance, 3.0 * problem.gradient_error(x))
-        if np.all(np.abs(g) <= tolerance):
+        curvature = -problem.hessian_diagonal(x)
+        if _converged(problem, x, g, curvature, options):
             converged = True
             iterations -= 1
             break
-        curvature = -problem.hessian_diagonal(x)
         precond = 1.0 / np.maximum(curvature, 1e-12)
         pg = precond * g
         if (
@@ -154,7 +172,7 @@ def _scaled_steps(
                 break
             lam *= 4.0
         if not accepted:  # no step along d improves: we are at the optimum up to rounding
-            converged = bool(np.all(np.abs(g) <= np.maximum(options.gradient_tolerance, 1e-9)))
+            converged = _converged(problem, x, g, curvature, options)
             iterations -= 1
             break
         ratio = actual / predicted if predicted > 0 else 1.0
@@ -169,8 +187,7 @@ def _scaled_steps(
         if progress is not None:
             progress(iterations, value)
     if not converged:
-        tolerance = np.maximum(options.gradient_tolerance, 3.0 * problem.gradient_error(x))
-        converged = bool(np.all(np.abs(g) <= tolerance))
+        converged = _converged(problem, x, g, -problem.hessian_diagonal(x), options)
     return OptimizerResult(x, trace, converged, iterations, norm)
 
 

@@ -17,8 +17,8 @@ ground formula false are certain given their blanket and drop out.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from dataclasses import dataclass, field
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -27,6 +27,9 @@ from scipy.special import expit
 
 from mlncla.errors import HardConstraintError, MlnclaError
 from mlncla.grounding import ground
+from mlncla.learning.flips import factor_flips
+from mlncla.logic.formula import Constant
+from mlncla.logic.transform import substitute
 from mlncla.model.evidence import Evidence
 from mlncla.model.mln import MLN
 
@@ -35,18 +38,126 @@ __all__ = ["PseudoLikelihood", "flip_deltas"]
 WEIGHTINGS = ("predicate", "none")
 
 
-def _flip_deltas(
-    mln: MLN, world: Evidence
-) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64], NDArray[np.bool_]]:
-    """(atom, formula, delta) triples of the sparse Delta, and atoms pinned by hard formulas."""
-    everything_unknown = Evidence(
+def _everything_unknown(world: Evidence) -> Evidence:
+    return Evidence(
         world.index,
         np.full(world.index.size, -1, dtype=np.int8),
         closed_world=frozenset(),
         query=frozenset(p.name for p in world.signature.predicates),
         databases=world.databases,
     )
-    net = ground(mln, everything_unknown)
+
+
+def _template_pieces(mln: MLN, template: int, first: int, count: int) -> Iterator[tuple[int, MLN]]:
+    """The formulas of one template as small MLNs ``(first formula, MLN)``, in order.
+
+    A template with ``+`` variables is split over the constants of its first one: its
+    formulas run row-major over the ``+`` domains, so each constant's formulas are a
+    contiguous block, the expansion of the template with that constant filled in (the
+    affordance templates give 22, 33, 4, 3 and 22 pieces).
+    """
+    source = mln.templates[template]
+    block = mln.formulas[first : first + count]
+    plus = source.plus_variables
+    if not plus or count == 1:
+        pieces = [(first, source, [replace(f, template=0) for f in block])]
+    else:
+        variable = plus[0]
+        domain = dict(source.variable_domains)[variable]
+        size = len(mln.signature.domain(domain).constants)
+        stride = count // size
+        pieces = []
+        for k in range(size):
+            members = block[k * stride : (k + 1) * stride]
+            constant = members[0].binding[0][1]
+            piece = replace(
+                source,
+                formula=substitute(source.formula, {variable: Constant(constant)}),
+                variable_domains=tuple(p for p in source.variable_domains if p[0] != variable),
+            )
+            formulas = [replace(f, template=0, binding=f.binding[1:]) for f in members]
+            pieces.append((first + k * stride, piece, formulas))
+    for start, piece, formulas in pieces:
+        n = len(formulas)
+        yield (
+            start,
+            MLN(
+                mln.signature,
+                (piece,),
+                formulas,
+                mln.weights[start : start + n],
+                mln.hard[start : start + n],
+            ),
+        )
+
+
+def _piece_flips(
+    piece: MLN, unknown: Evidence, values: NDArray[np.int8], pinned: NDArray[np.bool_]
+) -> tuple[NDArray[np.int32], NDArray[np.int32], NDArray[np.float32]] | int:
+    net = ground(piece, unknown)
+    found = factor_flips(
+        net.factor_clause_ptr,
+        net.clause_literal_ptr,
+        net.literal_atom,
+        net.literal_positive,
+        net.factor_formula,
+        net.factor_multiplicity,
+        net.mln.hard,
+        values,
+        pinned,
+    )
+    return found if not isinstance(found, int) else int(net.factor_formula[found])
+
+
+Pieces = list[tuple[NDArray[np.int32], NDArray[np.int32], NDArray[np.float32]]]
+
+
+def _flip_pieces(mln: MLN, world: Evidence) -> tuple[Pieces, NDArray[np.bool_]]:
+    """The sparse Delta's (atom, formula, delta) entries, one piece of a template at a
+    time (see :func:`_template_pieces`), and the atoms pinned by hard formulas.
+
+    Each piece is grounded (with every atom unknown) and reduced to its non-zero flip
+    deltas before the next, so memory follows the output, not the network.
+    """
+    everything_unknown = _everything_unknown(world)
+    pinned = np.zeros(world.index.size, dtype=bool)
+    pieces: Pieces = []
+    first = 0
+    for template, count in enumerate(mln.template_sizes()):
+        if count:
+            for start, piece in _template_pieces(mln, template, first, count):
+                found = _piece_flips(piece, everything_unknown, world.values, pinned)
+                if isinstance(found, int):
+                    raise HardConstraintError(
+                        f"the training data violates hard formula {start + found + 1}",
+                        hint="check the hard formulas against the training data",
+                    )
+                pieces.append((found[0], found[1] + np.int32(start), found[2]))
+        first += count
+    return pieces, pinned
+
+
+def _flip_deltas(
+    mln: MLN, world: Evidence
+) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64], NDArray[np.bool_]]:
+    """(atom, formula, delta) triples of the sparse Delta, and atoms pinned by hard formulas."""
+    pieces, pinned = _flip_pieces(mln, world)
+    if not pieces:
+        empty = np.zeros(0, dtype=np.int64)
+        return empty, empty, np.zeros(0), pinned
+    return (
+        np.concatenate([p[0] for p in pieces]).astype(np.int64),
+        np.concatenate([p[1] for p in pieces]).astype(np.int64),
+        np.concatenate([p[2] for p in pieces]).astype(np.float64),
+        pinned,
+    )
+
+
+def _flip_deltas_reference(
+    mln: MLN, world: Evidence
+) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64], NDArray[np.bool_]]:
+    """The vectorised twin of :func:`_flip_deltas`: the whole network at once."""
+    net = ground(mln, _everything_unknown(world))
     values = world.values
     lit_true = (values[net.literal_atom] == 1) == net.literal_positive
     clause_starts = net.clause_literal_ptr[:-1]
@@ -117,6 +228,37 @@ def flip_deltas(
     return _flip_deltas(mln, world)
 
 
+def _csr(pieces: Pieces, shape: tuple[int, int]) -> csr_matrix:
+    """One CSR matrix of the (row, column, value) pieces; entries of one (row, column)
+    are summed (an atom's delta for a formula adds over the formula's groundings).
+
+    Built by a counting sort straight into the CSR arrays, each piece freed once placed,
+    so the peak is the matrix and the pieces, with no concatenated copy in between.
+    """
+    n_rows = shape[0]
+    counts = np.zeros(n_rows, dtype=np.int64)
+    for row, _, _ in pieces:
+        counts += np.bincount(row, minlength=n_rows)
+    indptr = np.zeros(n_rows + 1, dtype=np.int64)
+    np.cumsum(counts, out=indptr[1:])
+    indices = np.empty(int(indptr[-1]), dtype=np.int32)
+    data = np.empty(int(indptr[-1]), dtype=np.float64)
+    filled = indptr[:-1].copy()
+    while pieces:
+        row, column, value = pieces.pop(0)
+        order = np.argsort(row, kind="stable")
+        row, column, value = row[order], column[order], value[order]
+        starts = np.flatnonzero(np.diff(row, prepend=-1))
+        rank = np.arange(len(row)) - np.repeat(starts, np.diff(np.append(starts, len(row))))
+        position = filled[row] + rank
+        indices[position] = column
+        data[position] = value
+        filled += np.bincount(row, minlength=n_rows)
+    matrix = csr_matrix((data, indices, indptr), shape=shape)
+    matrix.sum_duplicates()
+    return matrix
+
+
 def _softplus(z: NDArray[np.float64]) -> NDArray[np.float64]:
     return np.maximum(z, 0.0) + np.log1p(np.exp(-np.abs(z)))
 
@@ -125,10 +267,6 @@ def _softplus(z: NDArray[np.float64]) -> NDArray[np.float64]:
 class PseudoLikelihood:
     delta: csr_matrix  # atoms x formulas
     atom_weight: NDArray[np.float64]
-    delta_t: csr_matrix = field(init=False, repr=False)
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "delta_t", self.delta.T.tocsr())
 
     @classmethod
     def from_worlds(
@@ -146,7 +284,7 @@ class PseudoLikelihood:
         matrices, weights = [], []
         n_formulas = len(mln)
         for world in worlds:
-            atoms, formulas, deltas, pinned = _flip_deltas(mln, world)
+            pieces, pinned = _flip_pieces(mln, world)
             index = world.index
             modelled = predicates or [p.name for p in world.signature.predicates]
             keep = np.zeros(index.size, dtype=bool)
@@ -160,30 +298,32 @@ class PseudoLikelihood:
                     per_atom[span.start : span.stop] = 1.0
             keep &= ~pinned
             rows = np.flatnonzero(keep)
-            row_of_atom = np.full(index.size, -1, dtype=np.int64)
-            row_of_atom[rows] = np.arange(len(rows))
-            mask = keep[atoms]
-            matrix = csr_matrix(
-                (deltas[mask], (row_of_atom[atoms[mask]], formulas[mask])),
-                shape=(len(rows), n_formulas),
-            )
-            matrix.sum_duplicates()
-            matrices.append(matrix)
+            row_of_atom = np.full(index.size, -1, dtype=np.int32)
+            row_of_atom[rows] = np.arange(len(rows), dtype=np.int32)
+            for k, (atom, formula, delta) in enumerate(pieces):
+                row = row_of_atom[atom]
+                mask = row >= 0
+                pieces[k] = (row[mask], formula[mask], delta[mask])
+            matrices.append(_csr(pieces, (len(rows), n_formulas)))
+            del pieces
             weights.append(per_atom[rows])
-        return cls(vstack(matrices).tocsr(), np.concatenate(weights))
+        delta = matrices[0] if len(matrices) == 1 else vstack(matrices).tocsr()
+        return cls(delta, np.concatenate(weights))
 
     def value_and_gradient(self, w: NDArray[np.float64]) -> tuple[float, NDArray[np.float64]]:
         z = self.delta @ w
         value = -float(np.dot(self.atom_weight, _softplus(z)))
-        return value, -(self.delta_t @ (self.atom_weight * expit(z)))
+        # delta.T is a CSC view of the same arrays: no transposed copy is kept.
+        return value, -(self.delta.T @ (self.atom_weight * expit(z)))
 
     def hessian_vector(self, w: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]:
         s = expit(self.delta @ w)
-        hv = self.delta_t @ (self.atom_weight * s * (1 - s) * (self.delta @ v))
+        hv = self.delta.T @ (self.atom_weight * s * (1 - s) * (self.delta @ v))
         return -np.asarray(hv, dtype=np.float64)
 
     def hessian_diagonal(self, w: NDArray[np.float64]) -> NDArray[np.float64]:
         s = expit(self.delta @ w)
-        return -np.asarray(
-            self.delta.multiply(self.delta).T @ (self.atom_weight * s * (1 - s))
-        ).ravel()
+        squared = csr_matrix(
+            (self.delta.data**2, self.delta.indices, self.delta.indptr), shape=self.delta.shape
+        )
+        return -np.asarray(squared.T @ (self.atom_weight * s * (1 - s))).ravel()
