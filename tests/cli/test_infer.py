@@ -51,3 +51,12 @@ def test_unknown_query_predicate(capsys: pytest.CaptureFixture[str]) -> None:
     args = [str(SMOKERS / "model.mln"), "-e", str(SMOKERS / "evidence.db"), "-q", "Smoke"]
     assert main(["infer", *args]) == 1
     assert "did you mean 'Smokes'?" in capsys.readouterr().err
+
+
+def test_sampling_reports_chains_and_convergence(tmp_path: Path) -> None:
+    out = tmp_path / "out.json"
+    args = [*ARGS, "--method", "gibbs", "--chains", "2", "--samples", "400", "--seed", "1"]
+    assert main(["infer", *args, "--format", "json", "-o", str(out)]) == 0
+    diagnostics = json.loads(out.read_text())["diagnostics"]
+    assert diagnostics["chains"] == 2 and set(diagnostics["samplers"]) == {"gibbs"}
+    assert diagnostics["max_rhat"] is not None and diagnostics["warnings"] == []

@@ -21,8 +21,11 @@ def register(commands: Any) -> None:
     parser = commands.add_parser(
         "infer",
         help="marginal probabilities (or the MAP state) of query predicates",
-        description="Ground MODEL.mln against the evidence and answer the query: exactly "
-        "on components small enough to enumerate, by MC-SAT otherwise (--method auto).",
+        description="Ground MODEL.mln against the evidence and answer the query (--method "
+        "auto): exactly on components small enough to enumerate; by Gibbs sampling on larger "
+        "ones without hard or near-deterministic formulas; by MC-SAT on the rest. Sampled "
+        "components run several chains; one that has not converged (split-R-hat > 1.1) is "
+        "reported as a warning.",
     )
     parser.add_argument("model", type=Path, metavar="MODEL.mln")
     parser.add_argument("-e", "--evidence", type=Path, action="append", default=[], metavar="EV.db")
@@ -30,7 +33,10 @@ def register(commands: Any) -> None:
     parser.add_argument(
         "--method", default="auto", choices=("auto", "exact", "mcsat", "gibbs", "map")
     )
-    parser.add_argument("--samples", type=int, default=1000, help="samples (MC-SAT, Gibbs)")
+    parser.add_argument(
+        "--samples", type=int, default=1000, help="samples over all chains (MC-SAT, Gibbs)"
+    )
+    parser.add_argument("--chains", type=int, default=4, help="independent chains (default 4)")
     parser.add_argument("--burn-in", type=int, default=100)
     parser.add_argument("--seed", type=int, default=None)
     parser.add_argument(
@@ -71,6 +77,7 @@ def run(args: argparse.Namespace) -> int:
             method=args.method,
             samples=args.samples,
             burn_in=args.burn_in,
+            chains=args.chains,
             seed=args.seed,
             exact_max_atoms=args.exact_max_atoms,
             grounding=grounding,
@@ -98,6 +105,10 @@ def run(args: argparse.Namespace) -> int:
                 "samples": d.samples,
                 "burn_in": d.burn_in,
                 "unsatisfied_hard": d.unsatisfied_hard,
+                "chains": d.chains,
+                "samplers": d.samplers,
+                "max_rhat": _max_finite(d.rhat),
+                "warnings": list(d.warnings),
             },
             "explanations": [
                 {
@@ -120,7 +131,14 @@ def run(args: argparse.Namespace) -> int:
         args.output.write_text(text)
     else:
         sys.stdout.write(text)
+    for warning in result.diagnostics.warnings:
+        print(f"warning: {warning}", file=sys.stderr)
     if args.format == "result":
         for e in explanations:
             print(e.format(), file=sys.stderr if args.output is None else sys.stdout)
     return 0
+
+
+def _max_finite(values: Any) -> float | None:
+    finite = [float(v) for v in values if v == v and abs(v) != float("inf")]
+    return max(finite) if finite else None

@@ -20,6 +20,8 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
+import mlncla.inference  # noqa: F401  (first: it gives numba a writable cache if need be)
+
 __all__ = ["factor_flips"]
 
 
