@@ -20,7 +20,7 @@ import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
-import mlncla.inference  # noqa: F401  (first: it gives numba a writable cache if need be)
+import mlncla.inference  # noqa: F401  (gives numba a writable cache dir before any compile)
 
 __all__ = ["factor_flips"]
 
