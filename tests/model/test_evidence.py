@@ -1,5 +1,7 @@
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -78,3 +80,32 @@ def test_atom_index_round_trips_every_atom() -> None:
 
 def test_values_are_int8() -> None:
     assert _evidence("Smokes(Anna)\n").values.dtype == np.int8
+
+
+OPEN_MODEL = "p = {A, B}\nF(p)\nC(p)\n1 F(x) => C(x)\n"
+# F(B) unknown: P(C(B)) = 2e / (3e + 1); were F(B) false, the formula would hold and P = 0.5.
+OPEN_ANSWER = 2 * math.e / (3 * math.e + 1)
+
+
+def _open_evidence():  # type: ignore[no-untyped-def]
+    mln = parse_mln(OPEN_MODEL)
+    db = parse_database("F(A)\n")
+    return mln, Evidence.from_databases(mln.signature, [db], open_world=["F"])
+
+
+def test_infer_keeps_open_world_settings_of_an_evidence() -> None:
+    from mlncla.inference import infer
+
+    mln, evidence = _open_evidence()
+    assert evidence.open_world == frozenset({"F"})
+    result = infer(mln, evidence, query=["C"])
+    assert result.probability("C(B)") == pytest.approx(OPEN_ANSWER, abs=1e-12)
+
+
+def test_cumulative_learner_query_keeps_world_settings() -> None:
+    from mlncla.knowledge import CumulativeLearner, LearnerConfig
+
+    mln, evidence = _open_evidence()
+    learner = CumulativeLearner.from_mln(mln, LearnerConfig(query=("C",)))
+    result = learner.query(evidence)
+    assert result.probability("C(B)") == pytest.approx(OPEN_ANSWER, abs=1e-12)

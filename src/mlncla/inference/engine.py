@@ -95,12 +95,7 @@ def _evidence_for(
     if isinstance(evidence, Evidence):
         if query <= evidence.query:
             return evidence
-        return Evidence.from_databases(
-            mln.signature,
-            evidence.databases,
-            query=query | evidence.query,
-            closed_world=evidence.closed_world - query,
-        )
+        return evidence.rebuilt(mln.signature, query)
     return Evidence.from_databases(mln.signature, list(evidence), query=query)
 
 

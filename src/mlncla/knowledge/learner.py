@@ -423,6 +423,6 @@ class CumulativeLearner:
         mln = full.with_signature(signature)
         if isinstance(evidence, Database):
             evidence = [evidence]
-        if isinstance(evidence, Evidence):
-            evidence = list(evidence.databases)
+        if isinstance(evidence, Evidence):  # its world settings, over the model's signature
+            evidence = evidence.rebuilt(mln.signature, names)
         return infer(mln, evidence, query=names, **options)  # type: ignore[arg-type]

@@ -152,7 +152,7 @@ class Evidence:
     databases brought into open domains.
     """
 
-    __slots__ = ("closed_world", "databases", "index", "query", "values")
+    __slots__ = ("closed_world", "databases", "index", "open_world", "query", "values")
 
     def __init__(
         self,
@@ -162,6 +162,7 @@ class Evidence:
         closed_world: frozenset[str],
         query: frozenset[str],
         databases: tuple[Database, ...] = (),
+        open_world: frozenset[str] = frozenset(),
     ) -> None:
         if values.shape != (index.size,):
             raise ValueError(f"values has shape {values.shape}, expected ({index.size},)")
@@ -172,6 +173,7 @@ class Evidence:
         self.closed_world = closed_world
         self.query = query
         self.databases = databases
+        self.open_world = open_world  # predicates declared open although in the evidence
 
     @property
     def signature(self) -> Signature:
@@ -239,7 +241,35 @@ class Evidence:
                 first.setdefault(atom_id, lit)
                 values[atom_id] = lit.truth
         _check_blocks(signature, first)
-        return cls(index, values, closed_world=closed, query=query_set, databases=tuple(databases))
+        return cls(
+            index,
+            values,
+            closed_world=closed,
+            query=query_set,
+            databases=tuple(databases),
+            open_world=open_set,
+        )
+
+    def rebuilt(self, signature: Signature, query: Iterable[str] = ()) -> Evidence:
+        """The same databases and world settings over ``signature``, with ``query`` added
+        to the query predicates (which are open world).
+
+        >>> from mlncla.model.signature import Domain, PredicateDecl
+        >>> sig = Signature((Domain("p", ("A",)),), (PredicateDecl("F", ("p",)),
+        ...                  PredicateDecl("C", ("p",))))
+        >>> db = Database((GroundLiteral("F", ("A",)),))
+        >>> ev = Evidence.from_databases(sig, [db], open_world=["F"])
+        >>> sorted(ev.rebuilt(sig, ["C"]).open_world), sorted(ev.rebuilt(sig, ["C"]).query)
+        (['F'], ['C'])
+        """
+        wanted = self.query | frozenset(query)
+        return Evidence.from_databases(
+            signature,
+            self.databases,
+            query=wanted,
+            open_world=self.open_world - wanted,
+            closed_world=self.closed_world - wanted,
+        )
 
     def counts(self, predicate: str) -> dict[str, int]:
         """How many of the predicate's ground atoms are true, false and unknown."""
