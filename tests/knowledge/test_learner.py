@@ -121,8 +121,7 @@ def test_new_affordance_constant_creates_new_formulas() -> None:
         "category": ["Toy"],
         "affordance": ["Juggle"],
     }
-    # {Animal, Toy} x {Ride, Juggle}, and the unit clause HasAffordance(a1, a2)
-    assert learner.knowledge.triplet_count() == 5
+    assert learner.knowledge.triplet_count() == 4  # {Animal, Toy} x {Ride, Juggle}
 
 
 def test_bad_steps_change_nothing(zhu2014: Path) -> None:

@@ -62,7 +62,7 @@ def test_history_undo_and_export(kb_path: Path, tmp_path: Path, zhu2014: Path) -
             kb.undo(9)
     out = tmp_path / "kb.mln"
     assert main(["kb", "export", str(kb_path), "-o", str(out)]) == 0
-    assert len(load_mln(out)) == 1414 + 4  # and a unit clause per category
+    assert len(load_mln(out)) == 1414
 
 
 def test_bad_input_leaves_the_kb_byte_identical(
@@ -202,7 +202,7 @@ def test_cli_init_learn_query(
     assert "HasAffordance(Cat,Feed): P = " in captured.err
     assert main(["kb", "show", str(path)]) == 0
     shown = capsys.readouterr().out
-    assert "[1] domains {affordance, category, object}: 815 triplets" in shown  # + unit clause
+    assert "[1] domains {affordance, category, object}: 814 triplets" in shown
     assert shown.count("\n  [") == 4
 
 

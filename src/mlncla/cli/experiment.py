@@ -49,8 +49,9 @@ def register(commands: Any) -> None:
         run.add_argument(
             "--unit-clauses",
             action=argparse.BooleanOptionalAction,
-            default=True,
-            help="train a unit clause per query predicate in each category (default: on)",
+            default=False,
+            help="train a unit clause per query predicate in each category (default: off; "
+            "see docs/results.md)",
         )
         run.add_argument(
             "--metric",

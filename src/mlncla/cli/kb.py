@@ -61,9 +61,10 @@ def register(commands: Any) -> None:
     init.add_argument(
         "--unit-clauses",
         action=argparse.BooleanOptionalAction,
-        default=True,
-        help="train a unit clause per query predicate in each category (default: on, as "
-        "Alchemy's learnwts; measured better in the constants experiment, docs/results.md)",
+        default=False,
+        help="train a unit clause per query predicate in each category, as Alchemy's "
+        "learnwts does (default: off: each category then learns the base rate on its own and "
+        "the query sums them, which costs calibration; see docs/results.md)",
     )
     init.set_defaults(run=_init)
 

@@ -48,7 +48,7 @@ def run_experiment(
     seed: int = 0,
     count_mode: str = "predicate",
     prior_mean: str = "stored",
-    unit_clauses: bool = True,
+    unit_clauses: bool = False,
     zero_prior: bool = False,
     metric: str = "pooled",
     affordances: int = 15,

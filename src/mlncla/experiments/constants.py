@@ -53,7 +53,7 @@ class ConstantsConfig:
     affordances: int = 15
     count_mode: str = "predicate"  # evidence counts z: the paper's, or "literal"
     prior_mean: str = "stored"  # the training prior's centre: as Alchemy, or "zero"
-    unit_clauses: bool = True
+    unit_clauses: bool = False
     # also run these strategies with the prior centred on 0 (a labelled comparison row)
     zero_prior_strategies: tuple[str, ...] = ()
     metric: str = "pooled"

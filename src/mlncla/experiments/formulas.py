@@ -40,7 +40,7 @@ class FormulasConfig:
     affordances: int = 15
     count_mode: str = "predicate"
     prior_mean: str = "stored"
-    unit_clauses: bool = True
+    unit_clauses: bool = False
     zero_prior_strategies: tuple[str, ...] = ()
     metric: str = "pooled"
     seed: int = 0

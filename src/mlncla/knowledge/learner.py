@@ -75,6 +75,9 @@ class LearnerConfig:
     unit_clauses
         Train a unit clause per query predicate in each category trained
         discriminatively (Alchemy's ``learnwts`` adds them by default), kept as triplets.
+        Off by default: on the affordance data it gains 0.004-0.007 test AUC but loses
+        calibration (test log-likelihood per atom -0.34 -> -0.39 with ``naive``), since
+        every category learns the base rate on its own and the query MLN adds them up.
     """
 
     strategy: str = "balanced"
@@ -83,7 +86,7 @@ class LearnerConfig:
     structure_threshold: float | None = 1.0
     prior_stdev: float | None = None
     prior_mean: str = "stored"
-    unit_clauses: bool = True
+    unit_clauses: bool = False
     max_iterations: int = 1000
     exact_max_atoms: int = 12
 
