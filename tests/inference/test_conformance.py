@@ -81,3 +81,16 @@ def test_hard_violated_case_raises(method: str) -> None:
     with pytest.raises(HardConstraintError, match="evidence violates the hard formula"):
         evidence = load_evidence(mln, [case / "evidence.db"], query=["S"])
         infer(mln, evidence, query=["S"], method=method)
+
+
+def test_explanation_lists_each_formula_of_a_merged_factor() -> None:
+    # The two formulas ground to the same clause; inference merges it (weight 1.5), the
+    # explanation still names both, with their own weights.
+    from mlncla.inference import explain, infer
+    from mlncla.syntax import parse_mln
+
+    mln = parse_mln("c = {C1}\nA(c)\nB(c)\n1 A(x) v B(x)\n0.5 B(x) v A(x)\n")
+    result = infer(mln, query=["A", "B"])
+    assert result.network.factor_count == 1
+    terms = explain(result, "A(C1)").terms
+    assert sorted(t.weight for t in terms) == [0.5, 1.0]

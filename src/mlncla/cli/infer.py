@@ -66,7 +66,7 @@ def register(commands: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    grounding = GroundingOptions(max_literals=args.max_ground_literals)
+    grounding = GroundingOptions(max_literals=args.max_ground_literals, merge_formulas=True)
     mln = load_mln(args.model)
     evidence = load_evidence(mln, args.evidence, query=args.query)
     with progress_bar("sampling") as progress:

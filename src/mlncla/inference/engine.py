@@ -168,7 +168,9 @@ def infer(
         if not mln.signature.has_predicate(name):
             raise undeclared_predicate(name, mln.signature, None)
     evidence = _evidence_for(mln, evidence, query_set)
-    network = ground(mln, evidence, options.grounding)
+    # Identical ground clauses of different formulas are merged (weights summed), as
+    # Alchemy does: the same distribution with fewer factors.
+    network = ground(mln, evidence, options.grounding or GroundingOptions(merge_formulas=True))
     components = find_components(network)
     w = network.mln.weights if weights is None else np.asarray(weights, dtype=np.float64)
     if w.shape != network.mln.weights.shape:

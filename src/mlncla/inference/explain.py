@@ -118,21 +118,22 @@ def explain(result: InferenceResult, atom: str) -> Explanation:
     held[unknown & (held == -1)] = 0
     literal_factor = network.literal_factor()
     factors = np.unique(literal_factor[network.literal_atom == atom_id])
-    weights = network.factor_weights(result.weights)
     terms = []
     for f in factors.tolist():
         values = []
         for a_value in (1, 0):
             held[atom_id] = a_value
             values.append(_factor_true(network, f, held))
-        formula_index = int(network.factor_formula[f])
-        hard = bool(network.mln.hard[formula_index])
-        contribution = 0.0 if hard else float(weights[f]) * (int(values[0]) - int(values[1]))
-        text = format_formula(network.mln.formulas[formula_index].formula)
-        multiplicity = network.factor_multiplicity[f]
-        if multiplicity != 1:
-            text += f"  (x{multiplicity:g})"
-        terms.append(ExplanationTerm(formula_index, text, float(weights[f]), contribution, hard))
+        # A factor merged from identical groundings of several formulas (inference merges
+        # them, as Alchemy) is listed once per formula, with that formula's share.
+        for formula_index, multiplicity in network.factor_terms(f):
+            hard = bool(network.mln.hard[formula_index])
+            weight = float(result.weights[formula_index]) * multiplicity
+            contribution = 0.0 if hard else weight * (int(values[0]) - int(values[1]))
+            text = format_formula(network.mln.formulas[formula_index].formula)
+            if multiplicity != 1:
+                text += f"  (x{multiplicity:g})"
+            terms.append(ExplanationTerm(formula_index, text, weight, contribution, hard))
     terms.sort(key=lambda t: -abs(t.contribution))
     p = float(result.probabilities[position])
     if result.log_odds is not None:
