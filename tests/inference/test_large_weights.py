@@ -54,7 +54,7 @@ def model_and_reference():  # type: ignore[no-untyped-def]
 def test_within_0_02_of_a_long_gibbs_reference(model_and_reference, method: str) -> None:  # type: ignore[no-untyped-def]
     mln, evidence, by_variable = model_and_reference
     result = infer(mln, evidence, query=QUERY, method=method, seed=3)
-    reference = by_variable[result.components.variable_of_atom[result.atoms]]
+    reference = by_variable[result.components.variable_of(result.atoms)]
     error = np.abs(result.probabilities - reference)
     assert error.mean() <= 0.02, (method, error.mean())
     assert result.diagnostics.sampled_components >= 1
@@ -78,9 +78,7 @@ def test_no_finite_log_odds_is_shown_as_certainty(model_and_reference) -> None: 
 def test_explanation_reports_finite_log_odds_and_the_terms_sum(model_and_reference) -> None:  # type: ignore[no-untyped-def]
     mln, evidence, _ = model_and_reference
     result = infer(mln, evidence, query=QUERY, method="mcsat", seed=3)
-    component = result.components.component_of_variable[
-        result.components.variable_of_atom[result.atoms]
-    ]
+    component = result.components.component_of_variable[result.components.variable_of(result.atoms)]
     in_largest = np.flatnonzero(component == np.argmax(result.components.sizes))
     atom = result.names()[int(in_largest[np.argmax(result.probabilities[in_largest])])]
     explanation = explain(result, atom)

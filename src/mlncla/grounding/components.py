@@ -23,8 +23,7 @@ __all__ = ["Components", "find_components"]
 class Components:
     """``variables`` are the unknown atoms; everything else is indexed by variable."""
 
-    variables: NDArray[np.int64]  # atom id of each variable
-    variable_of_atom: NDArray[np.int64]  # atom id -> variable index, -1 if known
+    variables: NDArray[np.int64]  # atom id of each variable, ascending
     component_of_variable: NDArray[np.int64]
     component_of_factor: NDArray[np.int64]
     component_of_block: NDArray[np.int64]
@@ -34,21 +33,36 @@ class Components:
     def count(self) -> int:
         return len(self.sizes)
 
+    def variable_of(self, atoms: NDArray[np.int64]) -> NDArray[np.int64]:
+        """Variable index of each atom id, -1 for atoms fixed by evidence.
+
+        A binary search in ``variables``: no map over all ground atoms is kept (there are
+        N^2 Friends atoms for N people, and only the unknown ones matter here).
+        """
+        return _variable_index(self.variables, atoms)
+
     def variables_of(self, component: int) -> NDArray[np.int64]:
         return np.flatnonzero(self.component_of_variable == component)
 
 
+def _variable_index(variables: NDArray[np.int64], atoms: NDArray[np.int64]) -> NDArray[np.int64]:
+    flat = np.atleast_1d(np.asarray(atoms, dtype=np.int64))
+    position = np.searchsorted(variables, flat)
+    inside = position < len(variables)
+    found = np.zeros(flat.shape, dtype=bool)
+    found[inside] = variables[position[inside]] == flat[inside]
+    return np.where(found, position, -1).astype(np.int64).reshape(np.shape(atoms))
+
+
 def find_components(network: GroundNetwork) -> Components:
     variables = network.unknown_atoms()
-    variable_of_atom = np.full(network.index.size, -1, dtype=np.int64)
-    variable_of_atom[variables] = np.arange(len(variables), dtype=np.int64)
     n_var, n_fac, n_blk = len(variables), network.factor_count, network.block_count
-    literal_var = variable_of_atom[network.literal_atom]
+    literal_var = _variable_index(variables, network.literal_atom)
     if np.any(literal_var < 0):
         raise AssertionError("a factor refers to an atom fixed by evidence")
     literal_factor = network.literal_factor()
     block_of_atom = np.repeat(np.arange(n_blk, dtype=np.int64), np.diff(network.block_ptr))
-    rows = np.concatenate((literal_var, variable_of_atom[network.block_atoms]))
+    rows = np.concatenate((literal_var, _variable_index(variables, network.block_atoms)))
     columns = np.concatenate((n_var + literal_factor, n_var + n_fac + block_of_atom))
     size = n_var + n_fac + n_blk
     graph = coo_matrix((np.ones(len(rows), dtype=np.int8), (rows, columns)), shape=(size, size))
@@ -64,7 +78,6 @@ def find_components(network: GroundNetwork) -> Components:
     lookup[unique] = rank
     return Components(
         variables=variables,
-        variable_of_atom=variable_of_atom,
         component_of_variable=component_of_variable,
         component_of_factor=lookup[labels[n_var : n_var + n_fac]],
         component_of_block=lookup[labels[n_var + n_fac :]],

@@ -184,7 +184,7 @@ def infer(
         ]
     ).astype(np.int64)
     query_atoms = query_atoms[network.evidence[query_atoms] == -1]
-    query_vars = components.variable_of_atom[query_atoms]
+    query_vars = components.variable_of(query_atoms)
     needed = np.unique(components.component_of_variable[query_vars])
     sizes = components.sizes[needed]
     if options.method in ("auto", "map"):

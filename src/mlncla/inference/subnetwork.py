@@ -83,12 +83,12 @@ def select_components(
     literals = csr_members(network.clause_literal_ptr, clauses)
     clause_counts = network.factor_clause_ptr[factors + 1] - network.factor_clause_ptr[factors]
     literal_counts = network.clause_literal_ptr[clauses + 1] - network.clause_literal_ptr[clauses]
-    literal_variable = local_of_var[components.variable_of_atom[network.literal_atom[literals]]]
+    literal_variable = local_of_var[components.variable_of(network.literal_atom[literals])]
 
     blocks = np.flatnonzero(local_component[components.component_of_block] >= 0).astype(np.int64)
     block_members = csr_members(network.block_ptr, blocks)
     block_counts = network.block_ptr[blocks + 1] - network.block_ptr[blocks]
-    block_variables = local_of_var[components.variable_of_atom[network.block_atoms[block_members]]]
+    block_variables = local_of_var[components.variable_of(network.block_atoms[block_members])]
 
     all_weights = network.factor_weights(weights)
     return LocalNetwork(
