@@ -17,7 +17,9 @@ loop does; latencies are then mostly service time). Reported per run: errors (no
 answers and exceptions), lost steps (steps answered 201 but missing from the history, or
 their objects missing from the knowledge), p50/p99 latencies seen by the clients, and
 the server's own compute time per uncached query and per step (``wall_time`` in the
-answers: no HTTP, no queueing), which depends less on how loaded the machine is.
+answers: no HTTP, no queueing), which depends less on how loaded the machine is. A
+fifth run has one client sending the same work one request at a time (no cache): the
+latency of a request that does not wait for others.
 """
 
 from __future__ import annotations
@@ -112,7 +114,7 @@ def _percentiles(times: list[float]) -> dict[str, float | int]:
     }
 
 
-def run(cache: int, pace: float | None) -> dict[str, Any]:
+def run(cache: int, pace: float | None, clients: int = CLIENTS) -> dict[str, Any]:
     data = dataset_path("zhu2014")
     config = LearnerConfig(strategy="balanced", query=("HasAffordance",))
     steps = _steps(data)
@@ -135,7 +137,7 @@ def run(cache: int, pace: float | None) -> dict[str, Any]:
 
             def client(number: int) -> None:
                 nonlocal position, cached
-                slot = started + number * (pace or 0) / CLIENTS
+                slot = started + number * (pace or 0) / clients
                 with httpx.Client(base_url=url, timeout=60) as http:
                     while time.perf_counter() - started < TIME_LIMIT:
                         if pace is not None:
@@ -170,7 +172,7 @@ def run(cache: int, pace: float | None) -> dict[str, Any]:
                             else:
                                 errors.append(f"{kind}: {response.status_code} {response.text}")
 
-            threads = [threading.Thread(target=client, args=(n,)) for n in range(CLIENTS)]
+            threads = [threading.Thread(target=client, args=(n,)) for n in range(clients)]
             for thread in threads:
                 thread.start()
             for thread in threads:
@@ -195,7 +197,7 @@ def run(cache: int, pace: float | None) -> dict[str, Any]:
     return {
         "load": "saturating" if pace is None else f"paced, one request per {pace:g} s per client",
         "query_cache": cache,
-        "clients": CLIENTS,
+        "clients": clients,
         "requests": len(work),
         "completed": sum(len(v) for v in latencies.values()),
         "wall_s": wall,
@@ -214,6 +216,7 @@ def run(cache: int, pace: float | None) -> dict[str, Any]:
 
 def main() -> None:
     results = [run(cache, pace) for pace in (None, PACE) for cache in (256, 0)]
+    results.append(run(0, None, clients=1))  # one client, one request at a time: no queueing
     load = os.getloadavg()
     for result in results:
         result["targets"] = TARGETS
@@ -225,7 +228,8 @@ def main() -> None:
         )
         result["load_average_1_5_15"] = load
         print(
-            f"{result['load'].split(',')[0]:<10} cache {result['query_cache']:>3}: "
+            f"{result['load'].split(',')[0]:<10} {result['clients']} clients, "
+            f"cache {result['query_cache']:>3}: "
             f"{result['completed']}/{result['requests']} "
             f"requests in {result['wall_s']:.1f} s, {result['errors']} errors, "
             f"{result['lost_steps']} lost steps, {result['queries_answered_from_cache']} cached; "

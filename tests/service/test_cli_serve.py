@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import signal
+import socket
 import subprocess
 import sys
 from pathlib import Path
@@ -11,6 +12,7 @@ import httpx
 import pytest
 
 from mlncla.cli import main
+from mlncla.service import server as server_module
 
 
 @pytest.mark.parametrize("stop", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
@@ -69,3 +71,13 @@ def test_serve_without_the_service_extra_says_how_to_install_it(
     err = capsys.readouterr().err
     assert "'mlncla serve' needs FastAPI and uvicorn" in err
     assert "pip install 'mlncla[service]'" in err
+
+
+def test_the_listening_socket_is_tcp_so_responses_are_not_delayed() -> None:
+    # asyncio sets TCP_NODELAY on accepted connections only if the listening socket says
+    # it is IPPROTO_TCP; without it each response waited ~40 ms for a delayed ACK.
+    sock = server_module._listen("127.0.0.1", 0)
+    try:
+        assert sock.proto == socket.IPPROTO_TCP
+    finally:
+        sock.close()
