@@ -45,7 +45,10 @@ def test_learn_query_undo(service: Service, zhu2014: Path) -> None:
     report = response.json()
     assert (report["step"], report["base"], report["mode"]) == (1, 0, "weights")
     assert report["categories_touched"] == [1, 2, 3, 4]
-    assert service.client.post("/steps", json={"evidence": second}).json()["step"] == 2
+    assert "formulas" not in report and sum(report["formulas_kept"].values()) > 0
+    full = service.client.post("/steps", params={"report": "full"}, json={"evidence": second})
+    assert full.json()["step"] == 2
+    assert full.json()["formulas"] and all("weight_after" in r for r in full.json()["formulas"])
 
     test = (zhu2014 / "test.db").read_text()
     answer = service.client.post(
@@ -79,6 +82,9 @@ def test_learn_query_undo(service: Service, zhu2014: Path) -> None:
     assert list(history["steps"][1]["inputs"]) == ["evidence.db"]
     page = service.client.get("/history", params={"offset": 2, "limit": 1}).json()
     assert [s["number"] for s in page["steps"]] == [2]
+    assert "formulas" not in page["steps"][0]["report"]
+    page = service.client.get("/history", params={"offset": 2, "report": "full"}).json()
+    assert page["steps"][0]["report"]["formulas"] == full.json()["formulas"]
 
 
 def test_knowledge_and_export(service: Service, zhu2014: Path) -> None:

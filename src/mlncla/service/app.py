@@ -99,6 +99,7 @@ class ServiceOptions:
 
     max_body_bytes: int = 8 * 2**20
     query_cache: int = 256
+    query_threads: int = 1
     store: StoreOptions = field(default_factory=StoreOptions)
 
     def __post_init__(self) -> None:
@@ -106,6 +107,8 @@ class ServiceOptions:
             raise MlnclaError(f"max_body_bytes must be >= 1, got {self.max_body_bytes}")
         if self.query_cache < 0:
             raise MlnclaError(f"query_cache must be >= 0, got {self.query_cache}")
+        if self.query_threads < 1:
+            raise MlnclaError(f"query_threads must be >= 1, got {self.query_threads}")
 
 
 class _BodyLimit:
@@ -162,6 +165,9 @@ def create_app(path: str | Path, options: ServiceOptions | None = None) -> FastA
     writer = threading.Lock()
     cache: OrderedDict[tuple[Any, ...], QueryResponse] = OrderedDict()
     cache_lock = threading.Lock()
+    # Queries computed at once: more only share the interpreter lock, and slow down a
+    # learning step running beside them as much as each other.
+    computing = threading.Semaphore(options.query_threads)
 
     @asynccontextmanager
     async def lifespan(_: FastAPI) -> AsyncIterator[None]:
@@ -221,9 +227,10 @@ def create_app(path: str | Path, options: ServiceOptions | None = None) -> FastA
         return Health(status="ok", version=__version__, knowledge_base=str(kb.path), step=kb.step)
 
     @app.post("/steps", status_code=201)
-    def learn(request: LearnRequest) -> dict[str, Any]:
+    def learn(request: LearnRequest, report: _Detail = "summary") -> dict[str, Any]:
         """One learning step (a transaction): new evidence, new formulas, or both. Returns
-        the step's report, with the ``step`` it became and the ``base`` it was computed on."""
+        the step's report, with the ``step`` it became and the ``base`` it was computed on;
+        ``report=full`` adds every formula's weights and counts before and after."""
         if request.evidence is None and request.formulas is None:
             raise ServiceInputError(
                 "a learning step needs evidence, formulas or both",
@@ -240,7 +247,16 @@ def create_app(path: str | Path, options: ServiceOptions | None = None) -> FastA
             databases.append(parse_evidence(request.evidence, request.evidence_name))
             inputs[request.evidence_name] = evidence_text(request.evidence, request.evidence_name)
         with writer:
-            return kb.learn(mln, databases, inputs=inputs, base=request.base)
+            data = kb.learn(mln, databases, inputs=inputs, base=request.base)
+        return data if report == "full" else _summary(data)
+
+    def cached(key: tuple[Any, ...]) -> QueryResponse | None:
+        with cache_lock:
+            hit = cache.get(key)
+            if hit is None:
+                return None
+            cache.move_to_end(key)
+        return hit.model_copy(update={"cached": True})
 
     @app.post("/query")
     def query(request: QueryRequest) -> QueryResponse:
@@ -249,17 +265,19 @@ def create_app(path: str | Path, options: ServiceOptions | None = None) -> FastA
         step, knowledge = kb.snapshot()
         text = evidence_text(request.evidence, request.evidence_name)
         key = (step, text, request.evidence_name, *_query_key(request))
-        with cache_lock:
-            hit = cache.get(key)
+        hit = cached(key)
+        if hit is not None:
+            return hit
+        with computing:
+            hit = cached(key)  # computed by the query this one waited for
             if hit is not None:
-                cache.move_to_end(key)
-                return hit.model_copy(update={"cached": True})
-        started = time.perf_counter()
-        database = parse_evidence(request.evidence, request.evidence_name)
-        learner = CumulativeLearner(knowledge, kb.config)
-        seed = {} if request.seed is None else {"seed": request.seed}
-        result = learner.query([database], query=request.query, method=request.method, **seed)
-        explanations = [_explanation(result, atom) for atom in request.explain]
+                return hit
+            started = time.perf_counter()
+            database = parse_evidence(request.evidence, request.evidence_name)
+            learner = CumulativeLearner(knowledge, kb.config)
+            seed = {} if request.seed is None else {"seed": request.seed}
+            result = learner.query([database], query=request.query, method=request.method, **seed)
+            explanations = [_explanation(result, atom) for atom in request.explain]
         answer = QueryResponse(
             step=step,
             method=result.diagnostics.method,
@@ -330,7 +348,9 @@ def create_app(path: str | Path, options: ServiceOptions | None = None) -> FastA
 
     @app.get("/history")
     def history(
-        offset: int = Query(0, ge=0), limit: int = Query(100, ge=1, le=10_000)
+        offset: int = Query(0, ge=0),
+        limit: int = Query(100, ge=1, le=10_000),
+        report: _Detail = "summary",
     ) -> HistoryPage:
         """The steps from number ``offset`` on: kind, base step, input hashes, report."""
         entries = kb.history(offset, limit)
@@ -343,7 +363,7 @@ def create_app(path: str | Path, options: ServiceOptions | None = None) -> FastA
                     kind=e.kind,
                     base=e.base,
                     inputs=e.inputs,
-                    report=e.report,
+                    report=e.report if report == "full" else _summary(e.report),
                 )
                 for e in entries
             ],
@@ -367,6 +387,27 @@ def create_app(path: str | Path, options: ServiceOptions | None = None) -> FastA
         return PlainTextResponse(format_mln(current.to_mln()[0], expand=True))
 
     return app
+
+
+_Detail = Literal["summary", "full"]
+
+
+def _summary(report: dict[str, Any]) -> dict[str, Any]:
+    """A step's report without the per-formula rows (hundreds of kB for the affordance
+    KB), which are counted by what the strategy kept instead.
+
+    >>> _summary({"mode": "weights", "formulas": [{"kept": "new"}, {"kept": "untrained"}]})
+    {'mode': 'weights', 'formulas_kept': {'new': 1}}
+    """
+    if "formulas" not in report:
+        return report
+    kept: dict[str, int] = {}
+    for row in report["formulas"]:
+        if row["kept"] != "untrained":
+            kept[row["kept"]] = kept.get(row["kept"], 0) + 1
+    summary = {k: v for k, v in report.items() if k != "formulas"}
+    summary["formulas_kept"] = dict(sorted(kept.items()))
+    return summary
 
 
 def _query_key(request: QueryRequest) -> tuple[Any, ...]:
