@@ -291,3 +291,21 @@ def test_an_internal_error_is_a_json_500(
     assert body["error"] == "InternalError"
     assert body["message"] == "internal error: RuntimeError: injected bug"
     assert "GET /history" in body["hint"]
+
+
+def test_the_same_question_asked_at_once_is_computed_once(service: Service, zhu2014: Path) -> None:
+    body = {"evidence": (zhu2014 / "test.db").read_text()}
+    answers: list[dict[str, object]] = []
+    barrier = threading.Barrier(4)
+
+    def ask() -> None:
+        barrier.wait()
+        answers.append(service.client.post("/query", json=body).json())
+
+    threads = [threading.Thread(target=ask) for _ in range(4)]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join(timeout=60)
+    assert sorted(a["cached"] for a in answers) == [False, True, True, True]
+    assert len({str(a["marginals"]) for a in answers}) == 1
