@@ -278,19 +278,19 @@ def create_app(path: str | Path, options: ServiceOptions | None = None) -> FastA
             seed = {} if request.seed is None else {"seed": request.seed}
             result = learner.query([database], query=request.query, method=request.method, **seed)
             explanations = [_explanation(result, atom) for atom in request.explain]
-        answer = QueryResponse(
-            step=step,
-            method=result.diagnostics.method,
-            exact=bool(result.exact.all()),
-            marginals=result.marginals(),
-            explanations=explanations,
-            wall_time=time.perf_counter() - started,
-        )
-        if options.query_cache and (answer.exact or request.seed is not None):
-            with cache_lock:
-                cache[key] = answer
-                while len(cache) > options.query_cache:
-                    cache.popitem(last=False)
+            answer = QueryResponse(
+                step=step,
+                method=result.diagnostics.method,
+                exact=bool(result.exact.all()),
+                marginals=result.marginals(),
+                explanations=explanations,
+                wall_time=time.perf_counter() - started,
+            )
+            if options.query_cache and (answer.exact or request.seed is not None):
+                with cache_lock:  # before the next waiting query looks
+                    cache[key] = answer
+                    while len(cache) > options.query_cache:
+                        cache.popitem(last=False)
         return answer
 
     @app.get("/knowledge")
