@@ -4,6 +4,10 @@ A variable outside blocks is flipped with probability P(x') / (P(x) + P(x')), co
 from the change of the soft score; a flip that would make a hard factor false is never
 taken. An exactly-one block is resampled as a whole: the true member is drawn from the
 distribution over members (each evaluated by a swap).
+
+Rao-Blackwellisation comes for free: the conditional log-odds each update computes (given
+the others' current values, a state of the stationary chain) are what the driver averages,
+so a sweep writes them out and no second pass over the variables is needed.
 """
 
 from __future__ import annotations
@@ -11,7 +15,6 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from mlncla.inference.conditionals import conditional_log_odds
 from mlncla.inference.state import (
     BPTR,
     BTRUE,
@@ -30,7 +33,7 @@ __all__ = ["gibbs_sweep", "gibbs_sweeps"]
 
 
 @njit(cache=True)
-def _resample_block(b, S, D):  # type: ignore[no-untyped-def]
+def _resample_block(b, S, D, out):  # type: ignore[no-untyped-def]
     start, stop = S[BPTR][b], S[BPTR][b + 1]
     m = stop - start
     scores = np.empty(m)
@@ -50,6 +53,15 @@ def _resample_block(b, S, D):  # type: ignore[no-untyped-def]
     for k in range(m):
         if hard[k] == fewest:
             total += np.exp(scores[k] - top)
+    if len(out):
+        for k in range(m):
+            v = S[BVAR][start + k]
+            if hard[k] != fewest:
+                out[v] = -np.inf
+            else:
+                mine = np.exp(scores[k] - top)
+                rest = total - mine
+                out[v] = np.inf if rest <= 0.0 else np.log(mine) - np.log(rest)
     u = next_uniform(D[RNG]) * total
     chosen = m - 1
     for k in range(m):
@@ -65,26 +77,33 @@ def _resample_block(b, S, D):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
-def gibbs_sweep(S, D):  # type: ignore[no-untyped-def]
-    """Resample every variable (blocks as a whole) once, in index order."""
+def gibbs_sweep(S, D, out):  # type: ignore[no-untyped-def]
+    """Resample every variable (blocks as a whole) once, in index order; if ``out`` has
+    entries, write each variable's conditional log-odds at its update into it."""
     n_var = len(D[X])
     vblk, bptr, bvar = S[VBLK], S[BPTR], S[BVAR]
     for v in range(n_var):
         b = vblk[v]
         if b >= 0:
             if bvar[bptr[b]] == v:
-                _resample_block(b, S, D)
+                _resample_block(b, S, D, out)
             continue
         score_before = D[SCORE][0]
         hard_before = D[CNT][1]
+        was_true = D[X][v] == 1
         flip(v, S, D)
         hard_after = D[CNT][1]
-        if hard_after > hard_before:
-            flip(v, S, D)
-            continue
-        if hard_after < hard_before:
+        if hard_after != hard_before:
+            # the flipped value breaks (or mends) a hard factor: stay (or keep it)
+            if len(out):
+                one_better = (hard_after > hard_before) == was_true
+                out[v] = np.inf if one_better else -np.inf
+            if hard_after > hard_before:
+                flip(v, S, D)
             continue
         delta = D[SCORE][0] - score_before
+        if len(out):
+            out[v] = -delta if was_true else delta
         keep = 1.0 / (1.0 + np.exp(-delta))
         if next_uniform(D[RNG]) >= keep:
             flip(v, S, D)
@@ -95,8 +114,6 @@ def gibbs_sweeps(S, D, states, log_odds):  # type: ignore[no-untyped-def]
     """One sweep per row of ``states``; each row gets the world after it and, if
     ``log_odds`` has columns, every variable's conditional log-odds in it."""
     for row in range(len(states)):
-        gibbs_sweep(S, D)
+        gibbs_sweep(S, D, log_odds[row] if log_odds.shape[1] else log_odds[0, :0])
         states[row, :] = D[X]
-        if log_odds.shape[1]:
-            conditional_log_odds(S, D, log_odds[row])
     return 0

@@ -231,9 +231,9 @@ def mcsat_iterations(  # type: ignore[no-untyped-def]
         broken = 1 if D[CNT][0] != 0 else 0
         failed = samplesat(S, D, visits, p_walk, temperature, max_excursion, trail)
         failures += max(broken, failed)
-        if gibbs:
-            gibbs_sweep(S, D)
-        states[row, :] = D[X]
-        if log_odds.shape[1]:
+        if gibbs:  # its updates give the conditionals (see gibbs)
+            gibbs_sweep(S, D, log_odds[row] if log_odds.shape[1] else log_odds[0, :0])
+        elif log_odds.shape[1]:
             conditional_log_odds(S, D, log_odds[row])
+        states[row, :] = D[X]
     return failures

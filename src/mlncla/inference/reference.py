@@ -206,24 +206,31 @@ class _World:
                 out[u] = math.inf if rest <= 0.0 else math.log(mine) - math.log(rest)
 
     # Gibbs
-    def gibbs_sweep(self) -> None:
+    def gibbs_sweep(self) -> list[float]:
+        """One sweep; returns each variable's conditional log-odds at its update."""
+        out = [0.0] * len(self.x)
         for v in range(len(self.x)):
             b = self.block_of[v]
             if b >= 0:
                 if self.blocks[b][0] == v:
+                    self._block_log_odds(b, out)
                     self._resample_block(b)
                 continue
+            was_true = self.x[v] == 1
             score_before, hard_before = self.score(), self.hard_false()
             self.flip(v)
             hard_after = self.hard_false()
-            if hard_after > hard_before:
-                self.flip(v)
-                continue
-            if hard_after < hard_before:
+            if hard_after != hard_before:
+                one_better = (hard_after > hard_before) == was_true
+                out[v] = math.inf if one_better else -math.inf
+                if hard_after > hard_before:
+                    self.flip(v)
                 continue
             delta = self.score() - score_before
+            out[v] = -delta if was_true else delta
             if self.rng.uniform() >= 1.0 / (1.0 + math.exp(-delta)):
                 self.flip(v)
+        return out
 
     def _resample_block(self, b: int) -> None:
         options = []
@@ -361,10 +368,9 @@ def mcsat_twin(
         broken = 1 if world.broken else 0
         failed = world.samplesat(visits, p_walk, temperature, max_excursion)
         failures += max(broken, failed)
-        if gibbs:
-            world.gibbs_sweep()
+        conditionals = world.gibbs_sweep() if gibbs else world.log_odds()
         states.append(list(world.x))
-        log_odds.append(world.log_odds())
+        log_odds.append(conditionals)
     shape = (iterations, local.n_variables)
     return (
         np.array(states, dtype=np.int8).reshape(shape),
@@ -380,9 +386,9 @@ def gibbs_twin(
     world = _World(local, x, SplitMix64(state=rng_state))
     states, log_odds = [], []
     for _ in range(iterations):
-        world.gibbs_sweep()
+        conditionals = world.gibbs_sweep()
         states.append(list(world.x))
-        log_odds.append(world.log_odds())
+        log_odds.append(conditionals)
     shape = (iterations, local.n_variables)
     return (
         np.array(states, dtype=np.int8).reshape(shape),
