@@ -84,17 +84,7 @@ def _work(steps: list[tuple[str, str]], test: str) -> list[tuple[str, dict[str, 
 
 def _start(kb: Path, cache: int) -> tuple[subprocess.Popen[str], str]:
     command = [sys.executable, "-m", "mlncla", "serve", str(kb), "--port", "0"]
-    command += ["--log-level", "warning"]
-    if cache == 0:
-        command = [
-            sys.executable,
-            "-c",
-            "import sys; from mlncla.service import ServiceOptions, serve; "
-            "serve(sys.argv[1], port=0, log_level='warning', "
-            "options=ServiceOptions(query_cache=0), "
-            "on_listen=lambda url: print('serving on', url, file=sys.stderr, flush=True))",
-            str(kb),
-        ]
+    command += ["--log-level", "warning", "--query-cache", str(cache)]
     server = subprocess.Popen(command, stderr=subprocess.PIPE, text=True)
     assert server.stderr is not None
     line = server.stderr.readline()

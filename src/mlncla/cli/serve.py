@@ -42,6 +42,13 @@ def register(commands: Any) -> None:
         help="recompute a step overtaken by another writer up to N times (default 3)",
     )
     serve.add_argument(
+        "--query-cache",
+        type=int,
+        default=256,
+        metavar="N",
+        help="remember N exact answers per step (the same question is computed once; 0: off)",
+    )
+    serve.add_argument(
         "--log-level", default="info", choices=("critical", "error", "warning", "info", "debug")
     )
     serve.set_defaults(run=_serve)
@@ -56,7 +63,11 @@ def _serve(args: argparse.Namespace) -> int:
             f"'mlncla serve' needs FastAPI and uvicorn ({error})",
             hint="install them with: pip install 'mlncla[service]'",
         ) from None
-    options = ServiceOptions(max_body_bytes=args.max_body, store=StoreOptions(retries=args.retries))
+    options = ServiceOptions(
+        max_body_bytes=args.max_body,
+        query_cache=args.query_cache,
+        store=StoreOptions(retries=args.retries),
+    )
     if not _is_loopback(args.host):
         print(
             f"warning: serving {args.kb} on {args.host}: anyone who can reach this address can "
