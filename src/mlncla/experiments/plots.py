@@ -24,6 +24,17 @@ COLOURS = {
     "batch-generative": "#bcbd22",
 }
 NOTE = "Data: reconstructed Zhu et al. (2014) affordance KB, not the original"
+ZERO_PRIOR = "-mean0"  # the comparison rows: the same strategy, training prior centred on 0
+
+
+def _colour(learner: str) -> str | None:
+    return COLOURS.get(learner.removesuffix(ZERO_PRIOR))
+
+
+def _label(learner: str) -> str:
+    if learner.endswith(ZERO_PRIOR):
+        return f"{learner.removesuffix(ZERO_PRIOR)}, prior mean 0 (comparison)"
+    return learner
 
 
 def _save(figure: plt.Figure, folder: Path, name: str) -> list[Path]:
@@ -45,15 +56,15 @@ def plot_constants(results: dict[str, Any], folder: Path) -> list[Path]:
         x = [100 * r["objects_seen"] / total for r in rows]
         mean = [r["mean"] for r in rows]
         dashed = learner.startswith("batch")
-        label = learner.replace("batch-", "batch ").replace(
-            "-seen", f" (objects seen so far, {rows[0]['n']} runs)"
-        )
-        axes.plot(x, mean, "--" if dashed else "-o", color=COLOURS.get(learner), label=label, ms=4)
+        label = _label(learner).replace("batch-", "batch ")
+        label = label.replace("-seen", f" (objects seen so far, {rows[0]['n']} runs)")
+        style = "--" if dashed else (":x" if learner.endswith(ZERO_PRIOR) else "-o")
+        axes.plot(x, mean, style, color=_colour(learner), label=label, ms=4)
         axes.fill_between(
             x,
             [r["low"] for r in rows],
             [r["high"] for r in rows],
-            color=COLOURS.get(learner),
+            color=_colour(learner),
             alpha=0.15,
             lw=0,
         )
@@ -96,9 +107,9 @@ def plot_formulas(results: dict[str, Any], folder: Path) -> list[Path]:
             x,
             mean,
             yerr=errors,
-            fmt="o",
-            color=COLOURS.get(learner),
-            label=learner,
+            fmt="x" if learner.endswith(ZERO_PRIOR) else "o",
+            color=_colour(learner),
+            label=_label(learner),
             ms=5,
             capsize=2,
         )
@@ -132,16 +143,16 @@ def plot_marginals(results: dict[str, Any], folder: Path) -> list[Path]:
             axes.plot(
                 steps,
                 [r["mean"] for r in rows],
-                "-o",
+                ":x" if learner.endswith(ZERO_PRIOR) else "-o",
                 ms=3,
-                color=COLOURS.get(learner),
-                label=learner,
+                color=_colour(learner),
+                label=_label(learner),
             )
             axes.fill_between(
                 steps,
                 [r["low"] for r in rows],
                 [r["high"] for r in rows],
-                color=COLOURS.get(learner),
+                color=_colour(learner),
                 alpha=0.12,
                 lw=0,
             )
