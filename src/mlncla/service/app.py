@@ -27,7 +27,7 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from mlncla.errors import MlnclaError
 from mlncla.inference import explain
-from mlncla.knowledge import CumulativeLearner
+from mlncla.knowledge import CumulativeLearner, KnowledgeList
 from mlncla.service.errors import error_body, status_of
 from mlncla.service.inputs import (
     ServiceInputError,
@@ -250,6 +250,17 @@ def create_app(path: str | Path, options: ServiceOptions | None = None) -> FastA
             data = kb.learn(mln, databases, inputs=inputs, base=request.base)
         return data if report == "full" else _summary(data)
 
+    learners: dict[int, CumulativeLearner] = {}  # per step: what it prepares is reused
+
+    def learner_at(step: int, knowledge: KnowledgeList) -> CumulativeLearner:
+        with cache_lock:
+            learner = learners.get(step)
+            if learner is None:
+                learner = learners[step] = CumulativeLearner(knowledge, kb.config)
+                while len(learners) > 2:
+                    del learners[min(learners)]
+        return learner
+
     def cached(key: tuple[Any, ...]) -> QueryResponse | None:
         with cache_lock:
             hit = cache.get(key)
@@ -274,7 +285,7 @@ def create_app(path: str | Path, options: ServiceOptions | None = None) -> FastA
                 return hit
             started = time.perf_counter()
             database = parse_evidence(request.evidence, request.evidence_name)
-            learner = CumulativeLearner(knowledge, kb.config)
+            learner = learner_at(step, knowledge)
             seed = {} if request.seed is None else {"seed": request.seed}
             result = learner.query([database], query=request.query, method=request.method, **seed)
             explanations = [_explanation(result, atom) for atom in request.explain]
