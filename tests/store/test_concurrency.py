@@ -93,15 +93,23 @@ def test_threads_on_one_knowledge_base_keep_every_step(empty_kb: Path, zhu2014: 
     _check_serial(empty_kb, plans)
 
 
-@pytest.mark.xfail(
-    reason="CumulativeLearner.learn reads and replaces its knowledge without a lock "
-    "(needs a threading.Lock in knowledge/learner.py)",
-    strict=False,
-)
-def test_threads_on_one_cumulative_learner_lose_no_step(zhu2014: Path) -> None:
+def test_threads_on_one_cumulative_learner_lose_no_step(
+    zhu2014: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from mlncla.knowledge import learner as learner_module
+
     plans = step_texts(zhu2014, WRITERS, STEPS)
-    learner = CumulativeLearner.from_mln(load_mln(zhu2014 / "affordance.mln"), CONFIG)
+    model = load_mln(zhu2014 / "affordance.mln")
+    learner = CumulativeLearner.from_mln(model, CONFIG)
     barrier = threading.Barrier(WRITERS)
+    applied: list[list[Any]] = []  # the steps' databases, in the order they were applied
+    original = learner_module.learning_step
+
+    def recording(knowledge: Any, config: Any, mln: Any, databases: Any) -> Any:
+        applied.append(list(databases))
+        return original(knowledge, config, mln, databases)
+
+    monkeypatch.setattr(learner_module, "learning_step", recording)
 
     def write(plan: dict[str, str]) -> None:
         barrier.wait()
@@ -117,6 +125,12 @@ def test_threads_on_one_cumulative_learner_lose_no_step(zhu2014: Path) -> None:
     for plan in plans:
         for text in plan.values():
             assert objects_of(text) <= known
+    assert len(applied) == WRITERS * STEPS
+    monkeypatch.setattr(learner_module, "learning_step", original)
+    serial = CumulativeLearner.from_mln(model, CONFIG)
+    for databases in applied:
+        serial.learn(evidence=databases)
+    assert serial.knowledge == learner.knowledge
 
 
 def _overtake(monkeypatch: pytest.MonkeyPatch, kb_path: Path, times: int) -> None:

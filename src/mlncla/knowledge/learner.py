@@ -24,6 +24,7 @@ returns, so a failing step changes nothing.
 
 from __future__ import annotations
 
+import threading
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -383,6 +384,20 @@ class CumulativeLearner:
     def __init__(self, knowledge: KnowledgeList, config: LearnerConfig) -> None:
         self._knowledge = knowledge
         self.config = config
+        # Steps from several threads are applied one after another: each reads the
+        # knowledge the previous one wrote (without the lock, concurrent steps overwrite
+        # each other's results).
+        self._lock = threading.Lock()
+        self._query_memo: tuple[KnowledgeList, MLN] | None = None
+
+    def __getstate__(self) -> dict[str, object]:
+        state = self.__dict__.copy()
+        del state["_lock"]
+        return state
+
+    def __setstate__(self, state: dict[str, object]) -> None:
+        self.__dict__.update(state)
+        self._lock = threading.Lock()
 
     @classmethod
     def from_mln(cls, mln: MLN, config: LearnerConfig | None = None) -> CumulativeLearner:
@@ -398,13 +413,27 @@ class CumulativeLearner:
     ) -> StepReport:
         """One learning step (see :func:`learning_step`); the state changes only on success."""
         databases = [evidence] if isinstance(evidence, Database) else list(evidence or ())
-        knowledge, report = learning_step(self._knowledge, self.config, mln, databases)
-        self._knowledge = knowledge
+        with self._lock:
+            knowledge, report = learning_step(self._knowledge, self.config, mln, databases)
+            self._knowledge = knowledge
         return report
 
     def to_mln(self) -> MLN:
         """The whole Knowledge List as one MLN (all categories, current weights)."""
         return self._knowledge.to_mln()[0]
+
+    def _query_mln(self) -> MLN:
+        """The query MLN over the model's own constants, built once per Knowledge List."""
+        knowledge = self._knowledge
+        memo = self._query_memo
+        if memo is None or memo[0] is not knowledge:
+            full = knowledge.to_mln()[0]
+            memo = (
+                knowledge,
+                full.with_signature(working_signature(full.signature, full.templates)),
+            )
+            self._query_memo = memo
+        return memo[1]
 
     def query(
         self,
@@ -421,9 +450,7 @@ class CumulativeLearner:
         names = list(query or self.config.query)
         if not names:
             raise MlnclaError("no query predicates", hint="pass query=[...] or configure them")
-        full = self.to_mln()
-        signature = working_signature(full.signature, full.templates)
-        mln = full.with_signature(signature)
+        mln = self._query_mln()
         if isinstance(evidence, Database):
             evidence = [evidence]
         if isinstance(evidence, Evidence):  # its world settings, over the model's signature
