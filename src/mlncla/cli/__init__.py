@@ -3,38 +3,49 @@
 from __future__ import annotations
 
 import argparse
+import importlib
 import os
 import sys
 from collections.abc import Sequence
 
+from mlncla.cli.commands import COMMANDS
 from mlncla.errors import MlnclaError
 from mlncla.version import __version__
 
 __all__ = ["build_parser", "main"]
 
 
-def build_parser() -> argparse.ArgumentParser:
-    from mlncla.cli import check, experiment, infer, kb, learn, learn_structure, serve
-
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The parser, with the full options of ``command`` (of every subcommand if None);
+    the others are listed by name and help only, without importing their modules."""
     parser = argparse.ArgumentParser(
         prog="mlncla",
         description="Markov logic networks with cumulative learning (MLN-CLA).",
     )
     parser.add_argument("--version", action="version", version=f"mlncla {__version__}")
     commands = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
-    check.register(commands)
-    infer.register(commands)
-    learn.register(commands)
-    learn_structure.register(commands)
-    kb.register(commands)
-    serve.register(commands)
-    experiment.register(commands)
+    for name, (module, text) in COMMANDS.items():
+        if command is None or name == command:
+            importlib.import_module(module).register(commands)
+        else:
+            commands.add_parser(name, help=text, add_help=False)
     return parser
+
+
+def _command(argv: Sequence[str]) -> str:
+    """The subcommand a command line names ('' if none: ``mlncla --help``)."""
+    for arg in argv:
+        if arg in COMMANDS:
+            return arg
+        if not arg.startswith("-"):
+            break
+    return ""
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI; returns the exit status (0 ok, 1 bad input, 2 bad usage)."""
-    parser = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
+    parser = build_parser(_command(argv))
     args = parser.parse_args(argv)
     try:
         status: int = args.run(args)

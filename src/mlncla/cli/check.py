@@ -7,6 +7,7 @@ import json
 from pathlib import Path
 from typing import Any
 
+from mlncla.cli.commands import HELP
 from mlncla.cli.options import predicate_list
 from mlncla.model.evidence import Evidence, Truth
 from mlncla.model.mln import MLN
@@ -19,7 +20,7 @@ __all__ = ["register", "summarise"]
 def register(commands: Any) -> None:
     parser = commands.add_parser(
         "check",
-        help="parse and validate a model and evidence, and print a summary",
+        help=HELP["check"],
         description="Parse MODEL.mln and the evidence databases, check them against each "
         "other, and summarise domains, predicates, formulas and evidence. Exit status 1 "
         "with a positioned message on bad input.",

@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from mlncla.cli.commands import HELP
 from mlncla.experiments import EXPERIMENTS, run_experiment
 from mlncla.experiments.plots import plot_results
 from mlncla.experiments.results import load_results
@@ -17,7 +18,7 @@ __all__ = ["register", "table"]
 def register(commands: Any) -> None:
     parser = commands.add_parser(
         "experiment",
-        help="run the paper's experiments on the bundled affordance data",
+        help=HELP["experiment"],
         description="Reproduce the experiments of MLN-CLA (Potter, Burghouts & Sijs) on the "
         "bundled reconstruction of the Zhu et al. (2014) affordance KB: results as JSON and "
         "CSV with the config, seed, version and timings, and the figures as PNG and SVG.",

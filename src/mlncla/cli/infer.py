@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from mlncla.cli.commands import HELP
 from mlncla.cli.options import predicate_list
 from mlncla.cli.progress import progress_bar
 from mlncla.grounding import GroundingOptions
@@ -20,7 +21,7 @@ __all__ = ["register"]
 def register(commands: Any) -> None:
     parser = commands.add_parser(
         "infer",
-        help="marginal probabilities (or the MAP state) of query predicates",
+        help=HELP["infer"],
         description="Ground MODEL.mln against the evidence and answer the query (--method "
         "auto): exactly on components small enough to enumerate; by Gibbs sampling on larger "
         "ones without hard or near-deterministic formulas; by MC-SAT on the rest. Sampled "

@@ -8,6 +8,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from mlncla.cli.commands import HELP
 from mlncla.cli.options import predicate_list
 from mlncla.inference import explain
 from mlncla.knowledge import COUNT_MODES, PRIOR_MEANS, STRATEGIES, LearnerConfig
@@ -25,7 +26,7 @@ def _threshold(text: str) -> float | None:
 def register(commands: Any) -> None:
     kb = commands.add_parser(
         "kb",
-        help="a persistent cumulative-learning knowledge base (MLN-CLA)",
+        help=HELP["kb"],
         description="Create a knowledge base from an MLN, feed it new formulas and evidence "
         "step by step (each step is one transaction), query it, inspect and undo steps.",
     )

@@ -7,6 +7,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from mlncla.cli.commands import HELP
 from mlncla.cli.options import predicate_list
 from mlncla.cli.progress import progress_bar
 from mlncla.learning import OPTIMIZERS, PRIOR_MEANS, learn_weights
@@ -18,7 +19,7 @@ __all__ = ["register"]
 def register(commands: Any) -> None:
     parser = commands.add_parser(
         "learn",
-        help="learn formula weights from training databases",
+        help=HELP["learn"],
         description="Learn the weights of MODEL.mln from fully observed training databases: "
         "discriminatively (conditional likelihood of the query predicates, exact on small "
         "components) or generatively (weighted pseudo-likelihood). Writes the learned MLN, "

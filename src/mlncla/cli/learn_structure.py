@@ -12,6 +12,7 @@ from typing import Any
 
 from tqdm import tqdm
 
+from mlncla.cli.commands import HELP
 from mlncla.cli.options import predicate_list
 from mlncla.structure import StructureResult, learn_structure
 from mlncla.syntax import format_mln, load_database, load_mln
@@ -22,7 +23,7 @@ __all__ = ["register"]
 def register(commands: Any) -> None:
     parser = commands.add_parser(
         "learn-structure",
-        help="learn clauses and their weights from training databases",
+        help=HELP["learn-structure"],
         description="Add clauses to MODEL.mln (or to its unit clauses, if it has no "
         "formulas) by Kok & Domingos' beam search, as Alchemy's learnstruct: candidates "
         "grow, shrink or flip one literal at a time and are scored by the weighted "

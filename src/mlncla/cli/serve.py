@@ -11,6 +11,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from mlncla.cli.commands import HELP
 from mlncla.errors import MlnclaError
 
 __all__ = ["register"]
@@ -19,7 +20,7 @@ __all__ = ["register"]
 def register(commands: Any) -> None:
     serve = commands.add_parser(
         "serve",
-        help="serve a knowledge base over HTTP (JSON; OpenAPI docs at /docs)",
+        help=HELP["serve"],
         description="An HTTP JSON API over one knowledge base: learn a step, query, "
         "knowledge, history, undo, export, health. Writers go one at a time, readers see a "
         "consistent snapshot. Binds to loopback unless --host says otherwise.",
