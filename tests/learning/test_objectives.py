@@ -145,7 +145,7 @@ PLUS_MODEL = (
     ),
     seed=st.integers(0, 2**16),
 )
-def test_compiled_flip_deltas_equal_the_vectorised_twin(model: str, seed: int) -> None:
+def test_piecewise_flip_deltas_equal_the_whole_network_twin(model: str, seed: int) -> None:
     from mlncla.errors import HardConstraintError
     from mlncla.learning.pll import _flip_deltas, _flip_deltas_reference
 

@@ -1,6 +1,11 @@
-"""Learning layer: sufficient statistics, PLL / CLL objectives, optimizers, priors."""
+"""Learning layer: sufficient statistics, PLL / CLL objectives, optimizers, priors.
 
-from mlncla.learning.cll import ConditionalLikelihood
+``ConditionalLikelihood`` is imported on first use: it needs the inference layer (and so
+numba), which generative learning does not.
+"""
+
+from typing import Any
+
 from mlncla.learning.learn import (
     PRIOR_MEANS,
     LearnedWeight,
@@ -23,3 +28,11 @@ __all__ = [
     "add_unit_clauses",
     "learn_weights",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    if name == "ConditionalLikelihood":
+        from mlncla.learning.cll import ConditionalLikelihood
+
+        return ConditionalLikelihood
+    raise AttributeError(f"module 'mlncla.learning' has no attribute {name!r}")

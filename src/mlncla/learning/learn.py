@@ -15,7 +15,6 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from mlncla.errors import EvidenceError, MlnclaError
-from mlncla.learning.cll import conditional_likelihood
 from mlncla.learning.data import training_worlds
 from mlncla.learning.objective import Objective, Penalized
 from mlncla.learning.optimizers import OPTIMIZERS, OptimizerOptions
@@ -221,6 +220,10 @@ def learn_weights(
     )
     objective: Objective
     if method == "discriminative":
+        # Imported here: the conditional likelihood needs the inference layer (numba),
+        # which generative learning does without (about 100 MB less).
+        from mlncla.learning.cll import conditional_likelihood
+
         objective = conditional_likelihood(
             expanded, worlds, query, exact_max_atoms=exact_max_atoms, samples=samples, seed=seed
         )

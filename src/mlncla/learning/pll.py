@@ -26,8 +26,7 @@ from scipy.sparse import csr_matrix, vstack
 from scipy.special import expit
 
 from mlncla.errors import HardConstraintError, MlnclaError
-from mlncla.grounding import ground
-from mlncla.learning.flips import factor_flips
+from mlncla.grounding import GroundNetwork, ground
 from mlncla.logic.formula import Constant
 from mlncla.logic.transform import substitute
 from mlncla.model.evidence import Evidence
@@ -92,21 +91,18 @@ def _template_pieces(mln: MLN, template: int, first: int, count: int) -> Iterato
 
 
 def _piece_flips(
-    piece: MLN, unknown: Evidence, values: NDArray[np.int8], pinned: NDArray[np.bool_]
+    piece: MLN, unknown: Evidence, world: Evidence, pinned: NDArray[np.bool_]
 ) -> tuple[NDArray[np.int32], NDArray[np.int32], NDArray[np.float32]] | int:
-    net = ground(piece, unknown)
-    found = factor_flips(
-        net.factor_clause_ptr,
-        net.clause_literal_ptr,
-        net.literal_atom,
-        net.literal_positive,
-        net.factor_formula,
-        net.factor_multiplicity,
-        net.mln.hard,
-        values,
-        pinned,
-    )
-    return found if not isinstance(found, int) else int(net.factor_formula[found])
+    """One piece's non-zero flip deltas (the vectorised construction, on a network small
+    enough that its temporaries stay small); or the index of a hard formula the world
+    violates."""
+    try:
+        atoms, formulas, deltas, held = _network_flips(ground(piece, unknown), world)
+    except _HardViolationError as violation:
+        return violation.formula
+    pinned |= held
+    # int32 ids, float32 deltas (small integers: exact) halve what the pieces hold
+    return atoms.astype(np.int32), formulas.astype(np.int32), deltas.astype(np.float32)
 
 
 Pieces = list[tuple[NDArray[np.int32], NDArray[np.int32], NDArray[np.float32]]]
@@ -126,7 +122,7 @@ def _flip_pieces(mln: MLN, world: Evidence) -> tuple[Pieces, NDArray[np.bool_]]:
     for template, count in enumerate(mln.template_sizes()):
         if count:
             for start, piece in _template_pieces(mln, template, first, count):
-                found = _piece_flips(piece, everything_unknown, world.values, pinned)
+                found = _piece_flips(piece, everything_unknown, world, pinned)
                 if isinstance(found, int):
                     raise HardConstraintError(
                         f"the training data violates hard formula {start + found + 1}",
@@ -156,8 +152,27 @@ def _flip_deltas(
 def _flip_deltas_reference(
     mln: MLN, world: Evidence
 ) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64], NDArray[np.bool_]]:
-    """The vectorised twin of :func:`_flip_deltas`: the whole network at once."""
-    net = ground(mln, _everything_unknown(world))
+    """The twin of :func:`_flip_deltas`: the whole network at once."""
+    try:
+        return _network_flips(ground(mln, _everything_unknown(world)), world)
+    except _HardViolationError as violation:
+        raise HardConstraintError(
+            f"the training data violates hard formula {violation.formula + 1}",
+            hint="check the hard formulas against the training data",
+        ) from None
+
+
+class _HardViolationError(Exception):
+    def __init__(self, formula: int) -> None:
+        self.formula = formula
+
+
+def _network_flips(
+    net: GroundNetwork, world: Evidence
+) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64], NDArray[np.bool_]]:
+    """(atom, formula, delta) of every non-zero flip delta of the network's factors in the
+    fully observed ``world``, and the atoms pinned by hard factors (vectorised: each
+    factor's literals are re-evaluated with each of its atoms flipped)."""
     values = world.values
     lit_true = (values[net.literal_atom] == 1) == net.literal_positive
     clause_starts = net.clause_literal_ptr[:-1]
@@ -195,11 +210,7 @@ def _flip_deltas_reference(
     formula = net.factor_formula[pair_factor]
     hard = net.mln.hard[formula]
     if np.any(hard & ~before):
-        bad = int(formula[np.flatnonzero(hard & ~before)[0]])
-        raise HardConstraintError(
-            f"the training data violates hard formula {bad + 1}",
-            hint="check the hard formulas against the training data",
-        )
+        raise _HardViolationError(int(formula[np.flatnonzero(hard & ~before)[0]]))
     pinned = np.zeros(world.index.size, dtype=bool)
     pinned[pair_atom[hard & (change < 0)]] = True
     soft = ~hard & (change != 0)
