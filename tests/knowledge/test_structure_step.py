@@ -12,7 +12,8 @@ DB = "HasColour(A, Red)\nRipe(A)\nHasColour(B, Green)\nHasColour(C, Red)\nRipe(C
 
 
 def test_a_step_with_nothing_unknown_learns_structure() -> None:
-    learner = CumulativeLearner.from_mln(parse_mln(MODEL), LearnerConfig(query=("Ripe",)))
+    config = LearnerConfig(query=("Ripe",), structure_min_atoms=5)
+    learner = CumulativeLearner.from_mln(parse_mln(MODEL), config)
     first = learner.learn(evidence=parse_database(DB))
     assert first.mode == "weights"
     second = learner.learn(evidence=parse_database(DB))
@@ -27,3 +28,24 @@ def test_structure_learning_can_be_disabled() -> None:
     learner = CumulativeLearner.from_mln(parse_mln(MODEL), config)
     learner.learn(evidence=parse_database(DB))
     assert learner.learn(evidence=parse_database(DB)).mode == "weights"
+
+
+def test_a_step_too_small_to_support_a_clause_learns_weights_only() -> None:
+    # One re-observed object (5 atoms here) is below the default minimum evidence.
+    learner = CumulativeLearner.from_mln(parse_mln(MODEL), LearnerConfig(query=("Ripe",)))
+    learner.learn(evidence=parse_database(DB))
+    report = learner.learn(evidence=parse_database(DB))
+    assert report.known_fraction == 1.0
+    assert report.mode == "weights" and report.clauses_added == ()
+
+
+def test_the_structure_search_stops_at_its_time_budget() -> None:
+    import pytest
+
+    from mlncla.structure import StructureError, learn_structure
+
+    mln = parse_mln(MODEL)
+    result = learn_structure(mln, [parse_database(DB)], time_budget=1e-9)
+    assert result.clauses == () and result.iterations == 0
+    with pytest.raises(StructureError, match="time_budget must be a number of seconds > 0"):
+        learn_structure(mln, [parse_database(DB)], time_budget=0)

@@ -46,6 +46,20 @@ def register(commands: Any) -> None:
         help="structure-learn when this fraction of a step's elements is known (default 1.0)",
     )
     init.add_argument(
+        "--structure-min-atoms",
+        type=int,
+        default=50,
+        metavar="N",
+        help="structure-learn only on steps of at least N ground atoms (default 50)",
+    )
+    init.add_argument(
+        "--structure-time-budget",
+        type=float,
+        default=2.0,
+        metavar="S",
+        help="seconds a structure step may search for clauses (default 2; 0: no limit)",
+    )
+    init.add_argument(
         "--prior-mean",
         default="stored",
         choices=PRIOR_MEANS,
@@ -112,6 +126,8 @@ def _init(args: argparse.Namespace) -> int:
         query=tuple(args.query),
         count_mode=args.count_mode,
         structure_threshold=args.structure_threshold,
+        structure_min_atoms=args.structure_min_atoms,
+        structure_time_budget=args.structure_time_budget,
         prior_mean=args.prior_mean,
         prior_stdev=args.prior_stdev,
         unit_clauses=args.unit_clauses,

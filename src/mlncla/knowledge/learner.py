@@ -68,6 +68,11 @@ class LearnerConfig:
     structure_threshold
         Structure-learn when the known fraction of the step's elements is at least this
         (1.0: only when everything is known); ``None`` never structure-learns.
+    structure_min_atoms, structure_time_budget
+        Bounds on a structure step: it runs only on a step of at least this many ground
+        atoms (a step with fewer -- one re-observed object has about ten -- cannot support
+        a new clause, and is weight-learned instead), and searches for clauses for at
+        most this many seconds (0: no limit).
     prior_stdev, prior_mean
         The training prior, as Alchemy's ``learnwts`` on a category written out with its
         current weights: stdev 2 discriminative, 100 generative; ``prior_mean="stored"``
@@ -85,6 +90,8 @@ class LearnerConfig:
     query: tuple[str, ...] = ()
     count_mode: str = "predicate"
     structure_threshold: float | None = 1.0
+    structure_min_atoms: int = 50
+    structure_time_budget: float = 2.0
     prior_stdev: float | None = None
     prior_mean: str = "stored"
     unit_clauses: bool = False
@@ -100,6 +107,11 @@ class LearnerConfig:
         if self.structure_threshold is not None and not 0.0 <= self.structure_threshold <= 1.0:
             raise MlnclaError(
                 f"structure_threshold must be in [0, 1] or None, got {self.structure_threshold}"
+            )
+        if self.structure_min_atoms < 0 or self.structure_time_budget < 0:
+            raise MlnclaError(
+                "structure_min_atoms and structure_time_budget must be >= 0, got "
+                f"{self.structure_min_atoms} and {self.structure_time_budget}"
             )
         if self.prior_mean not in PRIOR_MEANS:
             raise MlnclaError(
@@ -188,7 +200,12 @@ def learning_step(
     trained: dict[FormulaKey, Triplet] = {}
     clauses: tuple[str, ...] = ()
     if touched:
-        if config.structure_threshold is not None and known_fraction >= config.structure_threshold:
+        atoms = sum(len(db) for db in databases)
+        if (
+            config.structure_threshold is not None
+            and known_fraction >= config.structure_threshold
+            and atoms >= config.structure_min_atoms
+        ):
             mode = "structure"
             grown, trained, clauses = _structure_step(grown, touched, databases, config, strategy)
             methods = dict.fromkeys(touched, "structure")
@@ -299,7 +316,8 @@ def _structure_step(
     signature = working_signature(knowledge.signature, templates)
     mln, keys = knowledge.to_mln(touched, signature=signature)
     predicates = sorted({p for i in touched for p in knowledge.category(i).predicates()})
-    result = learn_structure(mln, databases, predicates=predicates)
+    budget = config.structure_time_budget or None
+    result = learn_structure(mln, databases, predicates=predicates, time_budget=budget)
     learned = result.mln
     new_templates = list(learned.templates[len(mln.templates) :])
     grown = knowledge.with_templates(new_templates, strategy) if new_templates else knowledge

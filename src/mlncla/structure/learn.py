@@ -93,6 +93,7 @@ def learn_structure(
     max_literals: int = 6,
     min_weight: float = 0.01,
     max_clauses: int | None = None,
+    time_budget: float | None = None,
     max_iterations: int = 10,
     best_unchanged_limit: int = 2,
     estimated_best: int = 10,
@@ -154,6 +155,7 @@ def learn_structure(
         max_literals=max_literals,
         min_weight=min_weight,
         max_clauses=max_clauses,
+        time_budget=time_budget,
         max_iterations=max_iterations,
         best_unchanged_limit=best_unchanged_limit,
         estimated_best=estimated_best,
@@ -174,6 +176,9 @@ def learn_structure(
     added: list[_Added] = []
     iterations = 0
     while options.max_clauses is None or len(added) < options.max_clauses:
+        if options.time_budget is not None and time.perf_counter() - started > options.time_budget:
+            log.info("structure search stopped by its time budget (%.3g s)", options.time_budget)
+            break
         iterations += 1
         best = search.best_clauses(state, seeds)
         if not best:

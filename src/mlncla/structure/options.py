@@ -24,6 +24,9 @@ class StructureOptions:
         ``-maxNumPredicates 6``, ``-minWt 0.01``.
     max_clauses
         Stop after adding this many clauses (``None``: when no clause improves the score).
+    time_budget
+        Stop searching for further clauses once this many seconds have passed (the clause
+        search under way finishes; pruning and the final fit follow). ``None``: no limit.
     max_iterations
         Beam-search iterations (refinement rounds) per clause searched for.
     best_unchanged_limit
@@ -58,6 +61,7 @@ class StructureOptions:
     max_literals: int = 6
     min_weight: float = 0.01
     max_clauses: int | None = None
+    time_budget: float | None = None
     max_iterations: int = 10
     best_unchanged_limit: int = 2
     estimated_best: int = 10
@@ -86,6 +90,13 @@ class StructureOptions:
             _positive_int(name, getattr(self, name))
         if self.max_clauses is not None:
             _positive_int("max_clauses", self.max_clauses)
+        budget = self.time_budget
+        if budget is not None and (
+            isinstance(budget, bool) or not isinstance(budget, int | float) or not budget > 0
+        ):
+            raise StructureError(
+                f"time_budget must be a number of seconds > 0 or None, not {budget!r}"
+            )
         for name in ("penalty", "min_weight"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int | float) or not value >= 0:
