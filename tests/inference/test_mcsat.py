@@ -84,7 +84,10 @@ def test_infer_mcsat_matches_exact(model: str) -> None:
 
 def test_auto_sends_near_deterministic_components_to_mcsat() -> None:
     soft = DOMAIN + "1 A(x) <=> B(x)\n0.5 A(x) ^ C(x)\nB(I1) v B(I2) v B(I3) v B(I4) v A(I1)\n"
-    for text, expected in ((soft, "gibbs"), (MODELS["hard_equivalence"], "mcsat")):
+    # a heavy weight on a single atom is a field, not a coupling: Gibbs samples it exactly
+    field = soft + "8 A(I1)\n"
+    cases = ((soft, "gibbs"), (field, "gibbs"), (MODELS["hard_equivalence"], "mcsat"))
+    for text, expected in cases:
         mln = parse_mln(text)
         result = infer(mln, query=QUERY, exact_max_atoms=0, samples=200, seed=1)
         assert set(result.diagnostics.samplers) == {expected}, text

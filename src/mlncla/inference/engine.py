@@ -290,8 +290,13 @@ def infer(
 def near_deterministic(
     network: GroundNetwork, components: Components, w: NDArray[np.float64]
 ) -> NDArray[np.bool_]:
-    """Per component: has it a hard factor or one with |w| >= NEAR_DETERMINISTIC_WEIGHT?"""
-    flagged = network.factor_hard | (np.abs(network.factor_weights(w)) >= NEAR_DETERMINISTIC_WEIGHT)
+    """Per component: has it a hard factor, or one over several atoms with |w| >=
+    NEAR_DETERMINISTIC_WEIGHT? A heavy factor on one atom (merged unit clauses: a person
+    with four smoking friends gets 4 x 2.2 on Smokes) is only a strong field on that
+    atom, which a Gibbs update samples exactly; it is couplings that freeze a chain."""
+    literals = np.diff(network.clause_literal_ptr[network.factor_clause_ptr])
+    heavy = np.abs(network.factor_weights(w)) >= NEAR_DETERMINISTIC_WEIGHT
+    flagged = network.factor_hard | (heavy & (literals > 1))
     owner = components.component_of_factor
     out = np.zeros(components.count, dtype=bool)
     out[owner[flagged & (owner >= 0)]] = True
