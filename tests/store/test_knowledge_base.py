@@ -231,3 +231,22 @@ def test_a_learn_step_with_only_new_formulas(kb_path: Path, tmp_path: Path) -> N
         assert len(added) == 15 and all(r["count_after"] == 0 for r in added)
         triplets = kb.knowledge().category(6).triplets
         assert set(triplets.values()) == {Triplet(0.0, 0.0)}
+
+
+def test_kb_init_stores_the_stored_weights_prior_and_show_says_so(
+    tmp_path: Path, zhu2014: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    model = str(zhu2014 / "affordance.mln")
+    default, zero = tmp_path / "default.kb", tmp_path / "zero.kb"
+    assert main(["kb", "init", str(default), "--mln", model, "--query", "HasAffordance"]) == 0
+    args = ["--prior-mean", "zero", "--prior-stdev", "1.5"]
+    assert main(["kb", "init", str(zero), "--mln", model, "--query", "HasAffordance", *args]) == 0
+    with KnowledgeBase.open(default) as kb:
+        assert kb.config.prior_mean == "stored" and kb.config.prior_stdev is None
+    with KnowledgeBase.open(zero) as kb:
+        assert kb.config.prior_mean == "zero" and kb.config.prior_stdev == 1.5
+    capsys.readouterr()
+    assert main(["kb", "show", str(default)]) == 0
+    assert "prior N(stored weight, stdev 2 / 100)" in capsys.readouterr().out
+    assert main(["kb", "show", str(zero)]) == 0
+    assert "prior N(0, stdev 1.5)" in capsys.readouterr().out
