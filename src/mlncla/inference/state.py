@@ -20,10 +20,16 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from numba import njit
 from numpy.typing import NDArray
 
+from mlncla.inference._numba_cache import configure_numba_cache
 from mlncla.inference.subnetwork import LocalNetwork
+
+# Every kernel module imports this one first: numba picks the cache place of a
+# ``@njit(cache=True)`` function when it is decorated, so it must be settled before.
+configure_numba_cache()
+
+from numba import njit  # noqa: E402
 
 __all__ = ["kernel_arrays", "new_state", "seed_state"]
 
