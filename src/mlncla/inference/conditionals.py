@@ -19,7 +19,7 @@ from numba import njit
 
 from mlncla.inference.state import BPTR, BVAR, CNT, SCORE, VBLK, X, flip, move
 
-__all__ = ["conditional_log_odds"]
+__all__ = ["block_log_odds", "block_softmax", "conditional_log_odds"]
 
 
 @njit(cache=True)
@@ -43,16 +43,31 @@ def _block_conditionals(b, S, D, out):  # type: ignore[no-untyped-def]
     if D[X][original] == 0:
         move(original, S, D)
     D[SCORE][0] = score_here  # no drift from the round trip
+    top, total = block_softmax(scores, hard)
+    block_log_odds(S, start, scores, hard, top, total, out)
+
+
+@njit(cache=True)
+def block_softmax(scores, hard):  # type: ignore[no-untyped-def]
+    """(top, total): the best score among the members with the fewest false hard
+    factors, and the sum of exp(score - top) over those members."""
     fewest = hard.min()
     top = -np.inf
-    for k in range(m):
+    for k in range(len(scores)):
         if hard[k] == fewest and scores[k] > top:
             top = scores[k]
     total = 0.0
-    for k in range(m):
+    for k in range(len(scores)):
         if hard[k] == fewest:
             total += np.exp(scores[k] - top)
-    for k in range(m):
+    return top, total
+
+
+@njit(cache=True)
+def block_log_odds(S, start, scores, hard, top, total, out):  # type: ignore[no-untyped-def]
+    """Each block member's log-odds of being the true one, into ``out``."""
+    fewest = hard.min()
+    for k in range(len(scores)):
         v = S[BVAR][start + k]
         if hard[k] != fewest:
             out[v] = -np.inf

@@ -15,6 +15,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from mlncla.inference.conditionals import block_log_odds, block_softmax
 from mlncla.inference.state import (
     BPTR,
     BTRUE,
@@ -44,24 +45,10 @@ def _resample_block(b, S, D, out):  # type: ignore[no-untyped-def]
             move(v, S, D)
         scores[k] = D[SCORE][0]
         hard[k] = D[CNT][1]
-    fewest = hard.min()
-    top = -np.inf
-    for k in range(m):
-        if hard[k] == fewest and scores[k] > top:
-            top = scores[k]
-    total = 0.0
-    for k in range(m):
-        if hard[k] == fewest:
-            total += np.exp(scores[k] - top)
+    top, total = block_softmax(scores, hard)
     if len(out):
-        for k in range(m):
-            v = S[BVAR][start + k]
-            if hard[k] != fewest:
-                out[v] = -np.inf
-            else:
-                mine = np.exp(scores[k] - top)
-                rest = total - mine
-                out[v] = np.inf if rest <= 0.0 else np.log(mine) - np.log(rest)
+        block_log_odds(S, start, scores, hard, top, total, out)
+    fewest = hard.min()
     u = next_uniform(D[RNG]) * total
     chosen = m - 1
     for k in range(m):

@@ -109,28 +109,7 @@ def _run_chains(local, options, progress, step):  # type: ignore[no-untyped-def]
 
 
 def mcsat(local: LocalNetwork, options: SamplerOptions, progress: Progress = None) -> LocalSolution:
-    """MC-SAT with the Metropolis-corrected SampleSAT step (:mod:`mlncla.inference.mcsat`).
-
-    Parameters
-    ----------
-    local
-        The components to sample, as one local network.
-    options
-        Samples, burn-in, chains, seed and the SampleSAT settings.
-    progress
-        Called as ``progress(done, total)`` in iterations over all chains.
-
-    Returns
-    -------
-    LocalSolution
-        Rao-Blackwellised marginals and their log-odds, batch-means n_eff, split-R-hat,
-        the last world, and the worlds themselves if ``options.keep_chain``.
-
-    Raises
-    ------
-    HardConstraintError
-        If WalkSAT finds no world satisfying the hard formulas to start from.
-    """
+    """MC-SAT chains; see :func:`mlncla.inference.algorithms.run_mcsat`."""
     visits = options.walk_steps if options.walk_steps is not None else local.n_variables + 10
     temperature = options.temperature or default_temperature(local.n_variables)
     max_excursion = options.max_excursion or 100 * local.n_variables + 1000
