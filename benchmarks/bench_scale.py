@@ -8,7 +8,8 @@ The model and evidence are those of ``bench_grounding_scale.py`` (clausal friend
 smokers, weights 1.5 / 1.1 / 1.1, mean degree 5, 30 % of the smokers observed; query
 Smokes, Cancer). For each size: grounding (kept clauses, time), then ``auto``, ``mcsat``
 and ``gibbs`` with 100 burn-in + 1000 samples (the defaults: 4 chains), each with its wall
-time, traced peak memory and mean absolute error against the reference -- mlncla's Gibbs
+time, traced peak memory and mean absolute error against the reference (MC-SAT up to
+1000 people, see MCSAT_MAX_PEOPLE) -- mlncla's Gibbs
 sampler, 8 chains of 5,000 sweeps after 1,000 burn-in, with its own split-R-hat. Alchemy
 2.0's figures on the same sizes are quoted from measurements made with the same generator
 parameters (not rerun here).
@@ -39,6 +40,9 @@ from mlncla.syntax import parse_database, parse_mln
 SIZES = (100, 300, 1000, 3000, 10_000)
 QUERY = ["Smokes", "Cancer"]
 METHODS = ("auto", "mcsat", "gibbs")
+# MC-SAT's Metropolis-corrected SampleSAT costs grow faster than the network (minutes per
+# run from 3000 people on): it is measured up to this size; auto does not use it here.
+MCSAT_MAX_PEOPLE = 1000
 # Alchemy 2.0, MC-SAT 100 burn-in + 1000 samples: whole-process CPU seconds and mean
 # absolute error against a long reference run.
 ALCHEMY = {100: {"error": 0.017}, 1000: {"error": 0.122}, 3000: {"error": 0.173, "cpu_s": 7.6}}
@@ -107,6 +111,9 @@ def bench(people: int) -> dict[str, Any]:
         "alchemy": ALCHEMY.get(people),
     }
     for method in METHODS:
+        if method == "mcsat" and people > MCSAT_MAX_PEOPLE:
+            row["methods"][method] = {"skipped": f"not run above {MCSAT_MAX_PEOPLE} people"}
+            continue
         tracemalloc.start()
         started = time.perf_counter()
         result = infer(mln, evidence, query=QUERY, method=method, seed=1)
@@ -137,6 +144,7 @@ def main() -> None:
         errors = ", ".join(
             f"{m} {v['mean_abs_error']:.4f} ({v['wall_s']:.2f} s)"
             for m, v in row["methods"].items()
+            if "skipped" not in v
         )
         print(
             f"N={people:>6,}: {row['ground_clauses']:>7,} clauses in {row['grounding_s']:.3f} s; "
