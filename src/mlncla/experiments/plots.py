@@ -5,11 +5,9 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-import matplotlib
-
-matplotlib.use("Agg")
-
-import matplotlib.pyplot as plt
+# Figures are built as matplotlib Figure objects, not through pyplot: no global backend is
+# switched (a notebook keeps its inline figures) and no window is ever opened.
+from matplotlib.figure import Figure
 
 __all__ = ["plot_constants", "plot_formulas", "plot_marginals", "plot_results"]
 
@@ -37,11 +35,10 @@ def _label(learner: str) -> str:
     return learner
 
 
-def _save(figure: plt.Figure, folder: Path, name: str) -> list[Path]:
+def _save(figure: Figure, folder: Path, name: str) -> list[Path]:
     paths = [folder / f"{name}.png", folder / f"{name}.svg"]
     for path in paths:
         figure.savefig(path, dpi=150, bbox_inches="tight")
-    plt.close(figure)
     return paths
 
 
@@ -49,7 +46,8 @@ def plot_constants(results: dict[str, Any], folder: Path) -> list[Path]:
     """Fig. 3a: test AUC against the share of training objects seen."""
     summary = results["summary"]
     total = results["objects"]
-    figure, axes = plt.subplots(figsize=(7.5, 4.8))
+    figure = Figure(figsize=(7.5, 4.8))
+    axes = figure.subplots()
     learners = list(dict.fromkeys(row["learner"] for row in summary))
     for learner in learners:
         rows = sorted((r for r in summary if r["learner"] == learner), key=lambda r: r["step"])
@@ -93,7 +91,8 @@ def plot_formulas(results: dict[str, Any], folder: Path) -> list[Path]:
     """Fig. 3b: AUC per step (one new formula per step); points, not lines."""
     summary = results["summary"]
     learners = list(dict.fromkeys(row["learner"] for row in summary))
-    figure, axes = plt.subplots(figsize=(7.5, 4.8))
+    figure = Figure(figsize=(7.5, 4.8))
+    axes = figure.subplots()
     width = 0.8 / max(len(learners), 1)
     for k, learner in enumerate(learners):
         rows = sorted((r for r in summary if r["learner"] == learner), key=lambda r: r["step"])
@@ -132,7 +131,8 @@ def plot_marginals(results: dict[str, Any], folder: Path) -> list[Path]:
     summary = results["pair_summary"]
     pairs = list(dict.fromkeys(r["pair"] for r in summary))
     truth = set(results.get("true_pairs", []))
-    figure, grid = plt.subplots(3, 3, figsize=(10, 8), sharex=True, sharey=True)
+    figure = Figure(figsize=(10, 8))
+    grid = figure.subplots(3, 3, sharex=True, sharey=True)
     for axes, pair in zip(grid.ravel(), pairs, strict=False):
         for learner in dict.fromkeys(r["learner"] for r in summary):
             rows = sorted(
