@@ -216,3 +216,20 @@ def test_unit_clauses_are_trained_per_category_and_stored(zhu2014: Path) -> None
     ]
     assert sorted(unit_weights) == sorted(t.weight for [(_, t)] in units.values())
     assert knowledge_from_json(knowledge_to_json(learner.knowledge)) == learner.knowledge
+
+
+def test_reprs_are_short_summaries(zhu2014: Path) -> None:
+    learner = CumulativeLearner.from_mln(
+        load_mln(zhu2014 / "affordance.mln"), LearnerConfig(query=QUERY)
+    )
+    learner.learn(evidence=batches(zhu2014)[0])
+    result = learner.query(load_database(zhu2014 / "test.db"))
+    assert repr(learner.knowledge) == (
+        "KnowledgeList(4 categories, 1,414 triplets, 5 predicates, 6 domains)"
+    )
+    assert repr(learner.knowledge.categories[0]) == (
+        "KnowledgeCategory(1, {affordance, category, object}, 2 templates, 814 triplets)"
+    )
+    assert repr(learner).startswith("CumulativeLearner(strategy balanced, prior N(stored")
+    assert repr(result).startswith("InferenceResult(marginals of 330 atoms, method auto, 330")
+    assert max(len(repr(x)) for x in (learner, learner.knowledge, result)) < 300

@@ -64,6 +64,15 @@ class InferenceResult:
     weights: NDArray[np.float64]
     log_odds: NDArray[np.float64] | None = None
 
+    def __repr__(self) -> str:
+        d = self.diagnostics
+        kind = "MAP state" if self.state is not None else "marginals"
+        return (
+            f"InferenceResult({kind} of {len(self.atoms):,} atoms, method {d.method}, "
+            f"{int(self.exact.sum()):,} exact, {d.components:,} components, "
+            f"{d.wall_time * 1000:.1f} ms)"
+        )
+
     def names(self) -> list[str]:
         return [self.index.format_atom(int(a)) for a in self.atoms]
 

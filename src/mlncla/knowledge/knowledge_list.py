@@ -107,6 +107,12 @@ class KnowledgeCategory:
 
     __hash__ = None  # type: ignore[assignment]
 
+    def __repr__(self) -> str:
+        return (
+            f"KnowledgeCategory({self.index}, {{{', '.join(sorted(self.domains))}}}, "
+            f"{len(self.templates)} templates, {len(self.triplets):,} triplets)"
+        )
+
 
 @dataclass(frozen=True, eq=False)
 class KnowledgeList:
@@ -124,6 +130,13 @@ class KnowledgeList:
         )
 
     __hash__ = None  # type: ignore[assignment]
+
+    def __repr__(self) -> str:
+        sig = self.signature
+        return (
+            f"KnowledgeList({len(self.categories)} categories, {self.triplet_count():,} "
+            f"triplets, {len(sig.predicates)} predicates, {len(sig.domains)} domains)"
+        )
 
     # -- access ----------------------------------------------------------------------
     def category(self, index: int) -> KnowledgeCategory:

@@ -408,6 +408,9 @@ class CumulativeLearner:
         self._lock = threading.Lock()
         self._query_memo: tuple[KnowledgeList, MLN] | None = None
 
+    def __repr__(self) -> str:
+        return f"CumulativeLearner({self.config.describe()}; {self._knowledge!r})"
+
     def __getstate__(self) -> dict[str, object]:
         state = self.__dict__.copy()
         del state["_lock"]
