@@ -50,7 +50,7 @@ class SamplerOptions:
     chains: int = 1  # independent chains, seeds derived from ``seed``
     keep_chain: bool = True  # keep every sampled world (learning needs them)
     start_map: bool = False  # start each chain from a short MaxWalkSAT run (else random)
-    walk_steps: int | None = None  # SampleSAT visits per MC-SAT step; default variables + 10
+    walk_steps: int | None = None  # SampleSAT visits per MC-SAT step; default min(n + 10, 100)
     p_walk: float = 0.5  # SampleSAT: probability of a WalkSAT proposal (Alchemy's 50 %)
     temperature: float | None = None  # SampleSAT temperature; default mcsat.default_temperature
     max_excursion: int | None = None  # SampleSAT moves away from SAT(M) before undoing
