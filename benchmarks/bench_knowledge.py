@@ -53,26 +53,29 @@ def main() -> None:
         result = learner.query(test)
         auc = roc_auc([n in truth for n in result.names()], result.probabilities)
         stored = []
-        with (
-            tempfile.TemporaryDirectory() as folder,
-            KnowledgeBase.create(Path(folder) / "kb.sqlite", mln, config) as kb,
-        ):
-            for batch in batches:
-                start = time.perf_counter()
-                kb.learn(databases=[batch])
-                stored.append(time.perf_counter() - start)
+        with tempfile.TemporaryDirectory() as folder:
+            path = Path(folder) / "kb.sqlite"
+            with KnowledgeBase.create(path, mln, config) as kb:
+                for batch in batches:
+                    start = time.perf_counter()
+                    kb.learn(databases=[batch])
+                    stored.append(time.perf_counter() - start)
+            # the write-ahead log is folded into the file when the last connection closes
+            kb_bytes = path.stat().st_size
         row = {
             "strategy": strategy,
             "step_in_memory": {"median_s": statistics.median(memory[1:]), "max_s": max(memory[1:])},
             "step_stored": {"median_s": statistics.median(stored[1:]), "max_s": max(stored[1:])},
             "target_s": 0.1,
             "test_auc_after_8_steps": auc,
+            "kb_bytes_after_8_steps": kb_bytes,
+            "kb_bytes_target": 2_000_000,
         }
         results.append(row)
         print(
             f"{strategy:<13} step {row['step_in_memory']['median_s'] * 1000:6.1f} ms in memory, "
             f"{row['step_stored']['median_s'] * 1000:6.1f} ms stored; "
-            f"test AUC after 8 steps {auc:.4f}"
+            f"test AUC after 8 steps {auc:.4f}; KB {kb_bytes / 1e6:.2f} MB"
         )
     print(f"wrote {write_report('knowledge', results)}")
 

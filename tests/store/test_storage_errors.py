@@ -140,3 +140,30 @@ def test_a_step_that_fails_before_its_commit_is_neither_stored_nor_cached(
         with pytest.raises(KnowledgeBaseError, match="no step 1 in"):
             kb.knowledge(1)
     assert _files(kb_path) == before
+
+
+def test_a_version_2_file_with_text_rows_is_read_and_upgraded(kb_path: Path, zhu2014: Path) -> None:
+    import zlib
+
+    with KnowledgeBase.open(kb_path) as kb:
+        kb.learn(databases=[parse_database(_step(zhu2014))])
+        expected, history = kb.knowledge(), kb.history()
+    connection = sqlite3.connect(kb_path, isolation_level=None)
+    rows = connection.execute("SELECT number, report, knowledge FROM steps").fetchall()
+    assert all(isinstance(r, bytes) and isinstance(k, bytes) for _, r, k in rows)
+    for number, report, knowledge in rows:  # as version 2 stored them: JSON text
+        connection.execute(
+            "UPDATE steps SET report = ?, knowledge = ? WHERE number = ?",
+            (zlib.decompress(report).decode(), zlib.decompress(knowledge).decode(), number),
+        )
+    connection.execute("UPDATE meta SET value = '2' WHERE key = 'schema_version'")
+    connection.close()
+    with KnowledgeBase.open(kb_path) as kb:
+        assert kb.knowledge() == expected
+        assert [e.report for e in kb.history()] == [e.report for e in history]
+    connection = sqlite3.connect(kb_path)
+    (version,) = connection.execute(
+        "SELECT value FROM meta WHERE key = 'schema_version'"
+    ).fetchone()
+    connection.close()
+    assert version == "3"

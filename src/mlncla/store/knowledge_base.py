@@ -28,6 +28,7 @@ import logging
 import sqlite3
 import threading
 import time
+import zlib
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass
 from datetime import UTC, datetime
@@ -46,7 +47,7 @@ __all__ = ["SCHEMA_VERSION", "HistoryEntry", "KnowledgeBase", "digest"]
 
 log = logging.getLogger(__name__)
 
-SCHEMA_VERSION = 2
+SCHEMA_VERSION = 3
 _CACHED_STEPS = 4
 
 _SCHEMA = """
@@ -61,12 +62,28 @@ CREATE TABLE steps (
     base INTEGER
 );
 """
-# Version 1 had no base column; every step's base was the step before it.
-_MIGRATE_FROM_1 = (
-    "ALTER TABLE steps ADD COLUMN base INTEGER",
-    "UPDATE steps SET base = number - 1 WHERE number > 0",
-    "UPDATE meta SET value = '2' WHERE key = 'schema_version'",
-)
+# Version 1 had no base column; every step's base was the step before it. Version 2
+# stored reports and knowledge as JSON text; version 3 stores them zlib-compressed (a
+# step's full report and snapshot shrink from about 480 KB to 30 KB), and reads both.
+_MIGRATE = {
+    "1": (
+        "ALTER TABLE steps ADD COLUMN base INTEGER",
+        "UPDATE steps SET base = number - 1 WHERE number > 0",
+        "UPDATE meta SET value = '3' WHERE key = 'schema_version'",
+    ),
+    "2": ("UPDATE meta SET value = '3' WHERE key = 'schema_version'",),
+}
+
+
+def _pack(data: Any) -> bytes:
+    return zlib.compress(json.dumps(data).encode("utf-8"), 6)
+
+
+def _unpack(value: str | bytes) -> Any:
+    """A stored report or snapshot: compressed (version 3) or JSON text (before)."""
+    return json.loads(zlib.decompress(value) if isinstance(value, bytes) else value)
+
+
 _INSERT = (
     "INSERT INTO steps (number, created, kind, inputs, report, knowledge, base) "
     "VALUES (?, ?, ?, ?, ?, ?, ?)"
@@ -176,8 +193,8 @@ class KnowledgeBase:
                         _now(),
                         "init",
                         "{}",
-                        json.dumps({"templates": len(mln.templates)}),
-                        json.dumps(knowledge_to_json(knowledge)),
+                        _pack({"templates": len(mln.templates)}),
+                        _pack(knowledge_to_json(knowledge)),
                         None,
                     ),
                 )
@@ -234,14 +251,14 @@ class KnowledgeBase:
                 hint="check the path; knowledge bases are made by 'mlncla kb init'",
             ) from None
         found = None if row is None else row[0]
-        if found == "1":
-            with connections.write("upgrading the knowledge base to schema version 2") as db:
-                if (
-                    db.execute("SELECT value FROM meta WHERE key = 'schema_version'").fetchone()[0]
-                    == "1"
-                ):
-                    for statement in _MIGRATE_FROM_1:
-                        db.execute(statement)
+        if found in _MIGRATE:
+            what = f"upgrading the knowledge base to schema version {SCHEMA_VERSION}"
+            with connections.write(what) as db:
+                version = db.execute(
+                    "SELECT value FROM meta WHERE key = 'schema_version'"
+                ).fetchone()[0]
+                for statement in _MIGRATE.get(version, ()):
+                    db.execute(statement)
             log.info("%s upgraded to schema version %d", self.path, SCHEMA_VERSION)
         elif found != str(SCHEMA_VERSION):
             raise KnowledgeBaseError(
@@ -297,7 +314,7 @@ class KnowledgeBase:
             ).fetchone()
         if row is None:
             raise KnowledgeBaseError(f"no step {number} in {self.path} (last: {self.step})")
-        knowledge = knowledge_from_json(json.loads(row[0]))
+        knowledge = knowledge_from_json(_unpack(row[0]))
         with self._lock:
             self._cache[number] = knowledge
             while len(self._cache) > _CACHED_STEPS:
@@ -320,7 +337,7 @@ class KnowledgeBase:
                 .fetchall()
             )
         return [
-            HistoryEntry(int(n), created, kind, json.loads(inputs), json.loads(report), base)
+            HistoryEntry(int(n), created, kind, json.loads(inputs), _unpack(report), base)
             for n, created, kind, inputs, report, base in rows
         ]
 
@@ -408,7 +425,7 @@ class KnowledgeBase:
             if pinned is not None and base != self.step:
                 raise self._conflict(kind, base, self.step)
             report, knowledge = compute(self.knowledge(base))
-            snapshot = json.dumps(knowledge_to_json(knowledge))
+            snapshot = _pack(knowledge_to_json(knowledge))
             with self._connections.write(f"writing a {kind} step") as connection:
                 last = _last_step(connection)
                 if last == base:
@@ -426,13 +443,13 @@ class KnowledgeBase:
         report: dict[str, Any],
         knowledge: KnowledgeList,
         base: int,
-        snapshot: str | None = None,
+        snapshot: bytes | None = None,
     ) -> None:
         number = base + 1
-        snapshot = snapshot or json.dumps(knowledge_to_json(knowledge))
+        snapshot = snapshot or _pack(knowledge_to_json(knowledge))
         connection.execute(
             _INSERT,
-            (number, _now(), kind, json.dumps(inputs), json.dumps(report), snapshot, base),
+            (number, _now(), kind, json.dumps(inputs), _pack(report), snapshot, base),
         )
         if self._hooks.before_commit is not None:
             self._hooks.before_commit(number)
