@@ -175,21 +175,24 @@ def working_signature(signature: Signature, templates: Sequence[FormulaTemplate]
     declared or a '+' template ranges over it; other (open) domains keep only constants
     that formulas mention, so each database brings its own objects and nothing else."""
     keep_all = {d.name for d in signature.domains if d.declared}
-    mentioned: dict[str, set[str]] = {}
     for template in templates:
         domains = dict(template.variable_domains)
         keep_all.update(domains[v] for v in template.plus_variables)
-        for constant in formula_constants(template.formula):
-            for domain in signature.domains:
-                if constant in signature.constant_index(domain.name):
-                    mentioned.setdefault(domain.name, set()).add(constant)
+    # Only the open domains are cut down; they can be large (every object seen), so their
+    # kept constants are looked up, never scanned.
+    mentioned: dict[str, set[str]] = {}
+    constants = {c for template in templates for c in formula_constants(template.formula)}
+    for domain in signature.domains:
+        if domain.name not in keep_all and constants:
+            index = signature.constant_index(domain.name)
+            mentioned[domain.name] = {c for c in constants if c in index}
     return Signature(
         tuple(
             d
             if d.name in keep_all
             else Domain(
                 d.name,
-                tuple(c for c in d.constants if c in mentioned.get(d.name, ())),
+                _in_domain_order(signature, d.name, mentioned.get(d.name, set())),
                 d.declared,
                 d.span,
             )
@@ -197,3 +200,9 @@ def working_signature(signature: Signature, templates: Sequence[FormulaTemplate]
         ),
         signature.predicates,
     )
+
+
+def _in_domain_order(signature: Signature, domain: str, kept: set[str]) -> tuple[str, ...]:
+    if not kept:
+        return ()
+    return tuple(sorted(kept, key=signature.constant_index(domain).__getitem__))
