@@ -109,3 +109,16 @@ def test_cumulative_learner_query_keeps_world_settings() -> None:
     learner = CumulativeLearner.from_mln(mln, LearnerConfig(query=("C",)))
     result = learner.query(evidence)
     assert result.probability("C(B)") == pytest.approx(OPEN_ANSWER, abs=1e-12)
+
+
+def test_format_atoms_equals_format_atom_one_by_one() -> None:
+    mln = parse_mln(
+        "p = {A, B, C}\nq = {X, Y}\nEmpty(q)\nSmokes(p)\nFriends(p, p)\nHas(p, q)\n"
+        "1 Smokes(x)\n"
+    )
+    evidence = Evidence.from_databases(mln.signature, [parse_database("Smokes(C)\n")])
+    index = evidence.index
+    ids = np.random.default_rng(0).permutation(index.size)
+    assert index.format_atoms(ids) == [index.format_atom(int(i)) for i in ids]
+    with pytest.raises(IndexError):
+        index.format_atoms(np.array([index.size]))

@@ -74,7 +74,7 @@ class InferenceResult:
         )
 
     def names(self) -> list[str]:
-        return [self.index.format_atom(int(a)) for a in self.atoms]
+        return self.index.format_atoms(self.atoms)
 
     def marginals(self) -> dict[str, float]:
         """``{"Smokes(Bob)": 0.85, ...}`` in atom-id order."""

@@ -144,6 +144,38 @@ class AtomIndex:
         name, args = self.atom(atom_id)
         return f"{name}({','.join(args)})"
 
+    def format_atoms(self, atom_ids: NDArray[np.int64]) -> list[str]:
+        """``format_atom`` of many ids at once (one index computation per predicate).
+
+        >>> from mlncla.model.signature import Domain, PredicateDecl
+        >>> sig = Signature((Domain("p", ("A", "B"), True),),
+        ...                 (PredicateDecl("Smokes", ("p",)), PredicateDecl("Friends", ("p", "p"))))
+        >>> AtomIndex(sig).format_atoms(np.array([4, 1, 0]))
+        ['Friends(B,A)', 'Smokes(B)', 'Smokes(A)']
+        """
+        ids = np.asarray(atom_ids, dtype=np.int64)
+        if len(ids) and (ids.min() < 0 or ids.max() >= self.size):
+            raise IndexError(f"atom ids outside 0..{self.size - 1}")
+        out: list[str] = [""] * len(ids)
+        starts = np.array([self.offsets[n] for n in self._names], dtype=np.int64)
+        owner = np.searchsorted(starts, ids, side="right") - 1
+        for k in np.unique(owner).tolist():
+            name = self._names[k]
+            rows = np.flatnonzero(owner == k)
+            decl = self.signature.predicate(name)
+            if not decl.domains:
+                for r in rows.tolist():
+                    out[r] = f"{name}()"
+                continue
+            positions = np.unravel_index(ids[rows] - starts[k], self.shapes[name])
+            constants = [self.signature.domain(d).constants for d in decl.domains]
+            columns = [
+                [pool[i] for i in p.tolist()] for pool, p in zip(constants, positions, strict=True)
+            ]
+            for r, args in zip(rows.tolist(), zip(*columns, strict=True), strict=True):
+                out[r] = f"{name}({','.join(args)})"
+        return out
+
 
 class Evidence:
     """Truth values of every ground atom: int8, 1 true / 0 false / -1 unknown.
