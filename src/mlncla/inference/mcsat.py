@@ -26,10 +26,13 @@ single flips (hard ``A <=> B``: (0, 0) and (1, 1)) are mixed across; the Metropo
 correction keeps the result exact, so MC-SAT targets the MLN's distribution exactly.
 
 The temperature trades the two off: the expected number of broken constraints while
-walking is about n e^(-1/T) for n variables, so T = 1 / log(n / 2) (at least 0.2) keeps the
-walk near SAT(M) while a broken constraint remains likely enough to cross between
-solution clusters. An excursion longer than ``max_excursion`` moves is undone (counted as
-a failure), which keeps a pathological slice from running away.
+walking is about n e^(-1/T) for n variables, so T = 1 / log(n / 2) keeps about two broken
+constraints on average at any size: the walk stays near SAT(M) while a broken constraint
+remains likely enough to cross between solution clusters. (A floor on T, tried first,
+let n e^(-1/T) grow with n -- 34 broken constraints at 5000 variables -- so that visits
+to SAT(M) became rare and excursions ran to their limit: 48.6 s for 3000 people against
+6.5 s now, at the same error.) An excursion longer than ``max_excursion`` moves is
+undone (counted as a failure), which keeps a pathological slice from running away.
 
 Each iteration may end with one Gibbs sweep (``gibbs``, on by default in the driver). Both
 kernels leave P invariant, so their composition does too; the sweep moves what the slice
@@ -79,7 +82,7 @@ __all__ = ["default_temperature", "mcsat_iterations", "walk_probability"]
 
 def default_temperature(n_variables: int) -> float:
     """The SampleSAT temperature for a network of ``n_variables`` (see the module text)."""
-    return max(0.2, 1.0 / np.log(max(n_variables, 8) / 2.0))
+    return float(1.0 / np.log(max(n_variables, 8) / 2.0))
 
 
 @njit(cache=True)
