@@ -8,8 +8,7 @@ The model and evidence are those of ``bench_grounding_scale.py`` (clausal friend
 smokers, weights 1.5 / 1.1 / 1.1, mean degree 5, 30 % of the smokers observed; query
 Smokes, Cancer). For each size: grounding (kept clauses, time), then ``auto``, ``mcsat``
 and ``gibbs`` with 100 burn-in + 1000 samples (the defaults: 4 chains), each with its wall
-time, traced peak memory and mean absolute error against the reference (MC-SAT up to
-1000 people, see MCSAT_MAX_PEOPLE) -- mlncla's Gibbs
+time, traced peak memory and mean absolute error against the reference -- mlncla's Gibbs
 sampler, 8 chains of 5,000 sweeps after 1,000 burn-in, with its own split-R-hat. Alchemy
 2.0's figures on the same sizes are quoted from measurements made with the same generator
 parameters (not rerun here).
@@ -40,9 +39,7 @@ from mlncla.syntax import parse_database, parse_mln
 SIZES = (100, 300, 1000, 3000, 10_000)
 QUERY = ["Smokes", "Cancer"]
 METHODS = ("auto", "mcsat", "gibbs")
-# MC-SAT's Metropolis-corrected SampleSAT costs grow faster than the network (minutes per
-# run from 3000 people on): it is measured up to this size; auto does not use it here.
-MCSAT_MAX_PEOPLE = 1000
+MCSAT_MAX_PEOPLE = 10_000  # every size (a bound, should MC-SAT ever be too slow to run)
 # Alchemy 2.0, MC-SAT 100 burn-in + 1000 samples: whole-process CPU seconds and mean
 # absolute error against a long reference run.
 ALCHEMY = {100: {"error": 0.017}, 1000: {"error": 0.122}, 3000: {"error": 0.173, "cpu_s": 7.6}}
@@ -135,8 +132,18 @@ def bench(people: int) -> dict[str, Any]:
     return row
 
 
+def _warm_up() -> None:
+    """Load (or, after a change, compile) every sampler kernel before anything is timed:
+    the whole-process figure counts start-up; the per-method figures are steady state."""
+    mln = parse_mln(SMOKERS)
+    evidence = Evidence.from_databases(mln.signature, [parse_database(smokers_evidence(30))])
+    for method in METHODS:
+        infer(mln, evidence, query=QUERY, method=method, samples=20, burn_in=2, seed=0)
+
+
 def main() -> None:
     sizes = [int(a) for a in sys.argv[1:]] or list(SIZES)
+    _warm_up()
     rows = []
     for people in sizes:
         row = bench(people)
