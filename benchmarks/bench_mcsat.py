@@ -76,7 +76,7 @@ def bench_graph(people: int, graph_seed: int, sweeps: int) -> dict[str, Any]:
         start = time.perf_counter()
         result = infer(mln, evidence, query=QUERY, method=method, seed=1)
         elapsed = time.perf_counter() - start
-        truth = by_variable[result.components.variable_of_atom[result.atoms]]
+        truth = by_variable[result.components.variable_of(result.atoms)]
         error = np.abs(result.probabilities - truth)
         assert result.log_odds is not None
         shown = result.displayed_probabilities()

@@ -113,8 +113,7 @@ def test_cumulative_learner_query_keeps_world_settings() -> None:
 
 def test_format_atoms_equals_format_atom_one_by_one() -> None:
     mln = parse_mln(
-        "p = {A, B, C}\nq = {X, Y}\nEmpty(q)\nSmokes(p)\nFriends(p, p)\nHas(p, q)\n"
-        "1 Smokes(x)\n"
+        "p = {A, B, C}\nq = {X, Y}\nEmpty(q)\nSmokes(p)\nFriends(p, p)\nHas(p, q)\n1 Smokes(x)\n"
     )
     evidence = Evidence.from_databases(mln.signature, [parse_database("Smokes(C)\n")])
     index = evidence.index
