@@ -92,14 +92,10 @@ def _template_pieces(mln: MLN, template: int, first: int, count: int) -> Iterato
 
 def _piece_flips(
     piece: MLN, unknown: Evidence, world: Evidence, pinned: NDArray[np.bool_]
-) -> tuple[NDArray[np.int32], NDArray[np.int32], NDArray[np.float32]] | int:
+) -> tuple[NDArray[np.int32], NDArray[np.int32], NDArray[np.float32]]:
     """One piece's non-zero flip deltas (the vectorised construction, on a network small
-    enough that its temporaries stay small); or the index of a hard formula the world
-    violates."""
-    try:
-        atoms, formulas, deltas, held = _network_flips(ground(piece, unknown), world)
-    except _HardViolationError as violation:
-        return violation.formula
+    enough that its temporaries stay small)."""
+    atoms, formulas, deltas, held = _network_flips(ground(piece, unknown), world)
     pinned |= held
     # int32 ids, float32 deltas (small integers: exact) halve what the pieces hold
     return atoms.astype(np.int32), formulas.astype(np.int32), deltas.astype(np.float32)
@@ -122,12 +118,10 @@ def _flip_pieces(mln: MLN, world: Evidence) -> tuple[Pieces, NDArray[np.bool_]]:
     for template, count in enumerate(mln.template_sizes()):
         if count:
             for start, piece in _template_pieces(mln, template, first, count):
-                found = _piece_flips(piece, everything_unknown, world, pinned)
-                if isinstance(found, int):
-                    raise HardConstraintError(
-                        f"the training data violates hard formula {start + found + 1}",
-                        hint="check the hard formulas against the training data",
-                    )
+                try:
+                    found = _piece_flips(piece, everything_unknown, world, pinned)
+                except _HardViolationError as violation:
+                    raise _violated(start + violation.formula) from None
                 pieces.append((found[0], found[1] + np.int32(start), found[2]))
         first += count
     return pieces, pinned
@@ -156,13 +150,19 @@ def _flip_deltas_reference(
     try:
         return _network_flips(ground(mln, _everything_unknown(world)), world)
     except _HardViolationError as violation:
-        raise HardConstraintError(
-            f"the training data violates hard formula {violation.formula + 1}",
-            hint="check the hard formulas against the training data",
-        ) from None
+        raise _violated(violation.formula) from None
+
+
+def _violated(formula: int) -> HardConstraintError:
+    return HardConstraintError(
+        f"the training data violates hard formula {formula + 1}",
+        hint="check the hard formulas against the training data",
+    )
 
 
 class _HardViolationError(Exception):
+    """A hard formula (index within the grounded MLN) is false in the world."""
+
     def __init__(self, formula: int) -> None:
         self.formula = formula
 
