@@ -16,8 +16,6 @@ parameters (not rerun here).
 
 from __future__ import annotations
 
-import resource
-import subprocess
 import sys
 import tempfile
 import time
@@ -29,7 +27,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).parent))
 from bench_grounding_scale import SMOKERS, smokers_evidence
-from common import write_report
+from common import run_process, write_report
 
 from mlncla.grounding import ground
 from mlncla.inference import infer
@@ -78,15 +76,7 @@ def _whole_process(people: int) -> dict[str, float]:
             str(Path(sys.executable).parent / "mlncla"), "infer", str(model), "-e", str(data),
             "-q", ",".join(QUERY), "--seed", "1", "-o", str(Path(folder) / "out.result"),
         ]  # fmt: skip
-        runs = []
-        for _ in range(2):
-            before = resource.getrusage(resource.RUSAGE_CHILDREN)
-            started = time.perf_counter()
-            subprocess.run(command, check=True, capture_output=True)
-            wall = time.perf_counter() - started
-            after = resource.getrusage(resource.RUSAGE_CHILDREN)
-            cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
-            runs.append({"cpu_s": cpu, "wall_s": wall})
+        runs = [run_process(command) for _ in range(2)]
     return {"first": runs[0], "second": runs[1]}  # type: ignore[dict-item]
 
 

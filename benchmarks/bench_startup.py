@@ -13,17 +13,15 @@ Each whole-process figure is the median of 5 runs (wall and CPU seconds).
 
 from __future__ import annotations
 
-import resource
 import statistics
 import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 from typing import Any
 
 sys.path.insert(0, str(Path(__file__).parent))
-from common import write_report
+from common import run_process, write_report
 
 from mlncla.datasets import dataset_path
 
@@ -46,15 +44,8 @@ for method in ("gibbs", "mcsat", "map"):
 
 
 def _process(command: list[str], repeat: int = 5) -> dict[str, float]:
-    walls, cpus = [], []
-    for _ in range(repeat):
-        before = resource.getrusage(resource.RUSAGE_CHILDREN)
-        started = time.perf_counter()
-        subprocess.run(command, check=True, capture_output=True)
-        walls.append(time.perf_counter() - started)
-        after = resource.getrusage(resource.RUSAGE_CHILDREN)
-        cpus.append((after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime))
-    return {"wall_s": statistics.median(walls), "cpu_s": statistics.median(cpus)}
+    runs = [run_process(command) for _ in range(repeat)]
+    return {key: statistics.median(run[key] for run in runs) for key in ("wall_s", "cpu_s")}
 
 
 def main() -> None:
