@@ -1,5 +1,5 @@
 """``mlncla experiment constants|formulas|marginals|plot``: the paper's experiments; and
-``batch-sizes|noise|scale``, the studies beyond it."""
+``batch-sizes|noise|scale|missing``, the studies beyond it."""
 
 from __future__ import annotations
 
@@ -204,11 +204,16 @@ def _run(args: argparse.Namespace) -> int:
 
 
 def study_table(results: dict[str, Any]) -> str:
-    """Mean AUC per group (rows) and learner (columns); for ``scale`` also time and memory."""
-    keys = {"batch-sizes": ("batch", "checkpoint"), "noise": ("setting", "noise")}.get(
-        results["experiment"], ("objects_seen",)
-    )
+    """Mean AUC per group (rows) and learner (columns); for ``scale`` also time and memory,
+    for ``missing`` also CLL."""
+    keys = {
+        "batch-sizes": ("batch", "checkpoint"),
+        "noise": ("setting", "noise"),
+        "missing": ("assumption", "hidden"),
+    }.get(results["experiment"], ("objects_seen",))
     blocks = [("mean test ROC AUC", results["summary"], ".4f")]
+    if "cll_summary" in results:
+        blocks.append(("mean test CLL per atom", results["cll_summary"], ".4f"))
     if "time_summary" in results:
         blocks.append(("wall time of one step (s)", results["time_summary"], ".3f"))
         blocks.append(("peak traced memory of one step (MiB)", results["memory_summary"], ".1f"))

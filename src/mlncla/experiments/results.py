@@ -24,12 +24,13 @@ def _csv(path: Path, rows: Sequence[dict[str, Any]]) -> None:
 
 
 def write_results(folder: Path, results: dict[str, Any]) -> list[Path]:
-    """Write ``results.json``, ``runs.csv``, ``summary.csv`` (and pair, time and memory
-    tables if any)."""
+    """Write ``results.json``, ``runs.csv``, ``summary.csv`` (and CLL, pair, time and
+    memory tables if any)."""
     folder.mkdir(parents=True, exist_ok=True)
     written = [folder / "results.json"]
     written[0].write_text(json.dumps(results, indent=1) + "\n")
-    for name in ("runs", "summary", "pairs", "pair_summary", "time_summary", "memory_summary"):
+    names = ("runs", "summary", "cll_summary", "pairs", "pair_summary", "time_summary")
+    for name in (*names, "memory_summary"):
         rows = results.get(name)
         if rows:
             path = folder / f"{name}.csv"

@@ -1,4 +1,5 @@
-"""The studies beyond the paper, end to end: ``batch-sizes``, ``noise`` and ``scale``.
+"""The studies beyond the paper, end to end: ``batch-sizes``, ``noise``, ``scale`` and
+``missing``.
 
 Each has presets (``smoke`` for the tests, ``quick``, ``full``), runs in parallel like the
 paper's experiments, and writes ``results.json``, ``runs.csv``, ``summary.csv`` (mean and
@@ -14,6 +15,7 @@ from typing import Any
 
 from mlncla.experiments.batch_sizes import BatchSizesConfig, batch_sizes_run
 from mlncla.experiments.common import run_header, summarise
+from mlncla.experiments.missing import MissingConfig, missing_run
 from mlncla.experiments.noise import NoiseConfig, noise_run
 from mlncla.experiments.results import write_results
 from mlncla.experiments.runner import run_all
@@ -22,7 +24,7 @@ from mlncla.experiments.study_plots import plot_study
 
 __all__ = ["STUDIES", "STUDY_PRESETS", "run_study"]
 
-STUDIES = ("batch-sizes", "noise", "scale")
+STUDIES = ("batch-sizes", "noise", "scale", "missing")
 ALL = ("naive", "conservative", "balanced", "bayes", "laplace", "online")
 STUDY_PRESETS: dict[str, dict[str, dict[str, Any]]] = {
     "batch-sizes": {
@@ -45,11 +47,24 @@ STUDY_PRESETS: dict[str, dict[str, dict[str, Any]]] = {
         "quick": {"runs": 1, "strategies": ("laplace", "naive"), "training": ("default", "joint")},
         "smoke": {"runs": 1, "sizes": (40, 60), "step_objects": 2, "timed_steps": 1},
     },
+    "missing": {
+        "paper": {"runs": 50},
+        "quick": {"runs": 5},
+        "smoke": {
+            "runs": 1,
+            "strategies": ("naive",),
+            "hidden": (0, 1),
+            "test_objects": 3,
+            "samples": 100,
+            "batch_size": 20,
+        },
+    },
 }
 _CONFIGS: dict[str, Any] = {
     "batch-sizes": (BatchSizesConfig, batch_sizes_run, ["learner", "batch", "checkpoint"]),
     "noise": (NoiseConfig, noise_run, ["learner", "setting", "noise"]),
     "scale": (ScaleConfig, scale_run, ["learner", "objects_seen"]),
+    "missing": (MissingConfig, missing_run, ["learner", "assumption", "hidden"]),
 }
 
 
@@ -101,6 +116,10 @@ def run_study(
     if name == "scale":
         results["time_summary"] = summarise(rows, keys, "step_s")
         results["memory_summary"] = summarise(rows, keys, "step_peak_mib")
+    if name == "missing":
+        results["cll_summary"] = summarise(rows, keys, "cll")
+        results["hidden"] = [output["hidden"] for output in outputs]
+        results["functional"] = list(outputs[0]["functional"])
     results["timings"] = {"total_s": time.perf_counter() - started}
     if out is not None:
         written = write_results(out, results)

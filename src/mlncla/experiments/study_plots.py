@@ -1,4 +1,5 @@
-"""Figures of the studies (batch sizes, noise, scale), drawn from cached results only."""
+"""Figures of the studies (batch sizes, noise, scale, missing observations), drawn from
+cached results only."""
 
 from __future__ import annotations
 
@@ -143,6 +144,62 @@ def plot_scale(results: dict[str, Any], folder: Path) -> list[Path]:
     return _save(figure, folder, "scale")
 
 
+ASSUMPTION_STYLES = {
+    "open": ("#d62728", "-o", "open world"),
+    "closed": ("#1f77b4", "-s", "closed world"),
+    "functional": ("#2ca02c", "-^", "functional blocks"),
+}
+
+
+def plot_missing(results: dict[str, Any], folder: Path) -> list[Path]:
+    """ROC AUC (top) and CLL (bottom) against the number of hidden properties: one panel
+    per learner, one line per assumption."""
+    panels = (("summary", "test ROC AUC"), ("cll_summary", "test CLL (mean per atom)"))
+    learners = list(dict.fromkeys(r["learner"] for r in results["summary"]))
+    figure = Figure(figsize=(3.6 * len(learners) + 2.5, 7.0))
+    grid = figure.subplots(2, len(learners), sharex=True, sharey="row", squeeze=False)
+    for row, (key, label) in enumerate(panels):
+        summary = results[key]
+        for column, learner in enumerate(learners):
+            axes = grid[row][column]
+            assumptions = list(dict.fromkeys(r["assumption"] for r in summary))
+            for offset, assumption in enumerate(assumptions):
+                colour, style, shown = ASSUMPTION_STYLES[assumption]
+                mine = [r for r in summary if r["learner"] == learner]
+                rows = sorted(
+                    (r for r in mine if r["assumption"] == assumption), key=lambda r: r["hidden"]
+                )
+                # a small shift apart, so that equal points (k = 0) stay visible
+                x = [r["hidden"] + 0.06 * (offset - 1) for r in rows]
+                mean = [r["mean"] for r in rows]
+                errors = [
+                    [m - r["low"] for m, r in zip(mean, rows, strict=True)],
+                    [r["high"] - m for m, r in zip(mean, rows, strict=True)],
+                ]
+                axes.errorbar(
+                    x, mean, yerr=errors, fmt=style, ms=3, capsize=2, label=shown, color=colour
+                )
+            if row == 0:
+                axes.set_title(learner, fontsize=10)
+            else:
+                axes.set_xlabel("property predicates hidden per test object (k)")
+            axes.set_xticks(sorted({r["hidden"] for r in summary}))
+            axes.grid(alpha=0.3)
+        grid[row][0].set_ylabel(label)
+    grid[0][-1].legend(fontsize=7, loc="center left", bbox_to_anchor=(1.01, 0.5))
+    figure.suptitle(
+        f"Missing observations: mean and 95% interval over {results['config']['runs']} runs",
+        fontsize=11,
+    )
+    figure.text(0.01, 0.0, NOTE, fontsize=7, color="#555555")
+    return _save(figure, folder, "missing")
+
+
 def plot_study(results: dict[str, Any], folder: Path) -> list[Path]:
-    plots = {"batch-sizes": plot_batch_sizes, "noise": plot_noise, "scale": plot_scale}
+    plots = {
+        "batch-sizes": plot_batch_sizes,
+        "noise": plot_noise,
+        "scale": plot_scale,
+        "missing": plot_missing,
+    }
     return plots[results["experiment"]](results, folder)
