@@ -62,7 +62,9 @@ PROPERTIES = ("IsA", "HasVisualAttribute", "HasWeight", "HasSize")
 class MissingConfig(LearnerSettings):
     """``hidden``: the numbers k of property predicates hidden per test object;
     ``test_objects``: score only the first n test objects (0: all 22); ``samples``: per
-    sampled component (the components with many unknown atoms)."""
+    sampled component. Components above ``exact_max_atoms`` unknown atoms are sampled:
+    16 keeps an object hiding only its weight or size (18 or 19 atoms, 2^19 worlds,
+    seconds each to enumerate) off enumeration."""
 
     runs: int = 5
     hidden: tuple[int, ...] = (0, 1, 2, 3)
