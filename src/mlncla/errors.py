@@ -8,7 +8,10 @@ working for code that does not know about mlncla.
 
 from __future__ import annotations
 
+import functools
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import ParamSpec, TypeVar
 
 __all__ = [
     "ArityError",
@@ -25,12 +28,15 @@ __all__ = [
     "InputFileError",
     "MlnSyntaxError",
     "MlnclaError",
+    "OutOfMemoryError",
+    "OutputFileError",
     "SemanticError",
     "SourceSpan",
     "TemplateError",
     "TypeConflictError",
     "UndeclaredPredicateError",
     "UnsupportedSyntaxError",
+    "guard_memory",
 ]
 
 
@@ -113,6 +119,10 @@ class InputFileError(MlnclaError, OSError):
     """A file cannot be read (missing, not a file, not UTF-8)."""
 
 
+class OutputFileError(MlnclaError, OSError):
+    """A result cannot be written where asked (missing directory, a directory, read-only)."""
+
+
 class IncludeError(InputFileError):
     """An ``#include`` names a missing file or forms a cycle."""
 
@@ -179,3 +189,46 @@ class HardConstraintError(GroundingError):
 
 class InferenceError(MlnclaError, ValueError):
     """Inference was asked something it cannot answer (unknown atom, bad option)."""
+
+
+class OutOfMemoryError(MlnclaError, MemoryError):
+    """The computation needed more memory than the machine could give."""
+
+
+_P = ParamSpec("_P")
+_R = TypeVar("_R")
+
+
+def guard_memory(what: str, hint: str) -> Callable[[Callable[_P, _R]], Callable[_P, _R]]:
+    """Turn a :class:`MemoryError` raised inside the decorated entry point into an
+    :class:`OutOfMemoryError` saying what ran out and how to ask for less.
+
+    The size limits refuse what they can estimate before allocating; this catches the
+    rest (an estimate that fell short, a machine already short of memory).
+
+    Examples
+    --------
+    >>> @guard_memory("the example", "ask for less")
+    ... def greedy() -> None:
+    ...     raise MemoryError("Unable to allocate 8.0 GiB")
+    >>> greedy()
+    Traceback (most recent call last):
+    ...
+    mlncla.errors.OutOfMemoryError: out of memory during the example (Unable to allocate 8.0 GiB)
+    hint: ask for less
+    """
+
+    def decorate(function: Callable[_P, _R]) -> Callable[_P, _R]:
+        @functools.wraps(function)
+        def guarded(*args: _P.args, **kwargs: _P.kwargs) -> _R:
+            try:
+                return function(*args, **kwargs)
+            except MemoryError as error:
+                if isinstance(error, OutOfMemoryError):
+                    raise
+                cause = f" ({error})" if str(error) else ""
+                raise OutOfMemoryError(f"out of memory during {what}{cause}", hint=hint) from None
+
+        return guarded
+
+    return decorate

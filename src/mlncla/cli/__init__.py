@@ -52,6 +52,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     except MlnclaError as error:
         print(f"error: {error}", file=sys.stderr)
         return 1
+    except MemoryError as error:
+        # (the library turns its own into OutOfMemoryError; this catches the rest)
+        detail = f" ({error})" if str(error) else ""
+        print(
+            f"error: out of memory{detail}\nhint: ask for less (add evidence, lower "
+            "--max-ground-literals / --max-ground-atoms to be refused up front)",
+            file=sys.stderr,
+        )
+        return 1
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130

@@ -13,7 +13,15 @@ from pathlib import Path
 from typing import Any
 
 from mlncla.cli.commands import HELP
-from mlncla.cli.options import add_model_arguments, model_path, path_list, predicate_list
+from mlncla.cli.options import (
+    add_atom_limit,
+    add_model_arguments,
+    check_output,
+    model_path,
+    path_list,
+    predicate_list,
+    write_output,
+)
 from mlncla.cli.progress import progress_bar
 from mlncla.errors import SemanticError
 from mlncla.grounding import GroundingOptions
@@ -111,6 +119,7 @@ def register(commands: Any) -> None:
         help="refuse to ground more than about N literals (default %(default)s); the "
         "estimate follows the evidence",
     )
+    add_atom_limit(parser)
     parser.add_argument(
         "-o", "-r", "--output", type=Path, default=None, metavar="OUT", help="(Alchemy's -r)"
     )
@@ -126,7 +135,13 @@ def register(commands: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    grounding = GroundingOptions(max_literals=args.max_ground_literals, merge_formulas=True)
+    grounding = GroundingOptions(
+        max_literals=args.max_ground_literals,
+        max_atoms=args.max_ground_atoms,
+        merge_formulas=True,
+    )
+    if args.output is not None:
+        check_output(args.output)
     mln = load_mln(model_path(args.model, args.input))
     if args.map_positive:
         args.method = "map"
@@ -144,6 +159,7 @@ def run(args: argparse.Namespace) -> int:
         query=predicates,
         open_world=args.open_world,
         closed_world=args.closed_world,
+        max_atoms=args.max_ground_atoms,
     )
     with progress_bar("sampling") as progress:
         result = infer(
@@ -191,7 +207,7 @@ def run(args: argparse.Namespace) -> int:
             true_atoms = [n for n, v in zip(result.names(), result.state, strict=True) if v]
             text = "".join(f"{name}\n" for name in true_atoms)
     if args.output is not None:
-        args.output.write_text(text)
+        write_output(args.output, text)
     else:
         sys.stdout.write(text)
     for warning in result.diagnostics.warnings:

@@ -9,7 +9,14 @@ from pathlib import Path
 from typing import Any
 
 from mlncla.cli.commands import HELP
-from mlncla.cli.options import predicate_list
+from mlncla.cli.options import (
+    add_atom_limit,
+    check_output,
+    predicate_list,
+    write_output,
+    writing,
+)
+from mlncla.grounding import GroundingOptions
 from mlncla.inference import explain
 from mlncla.knowledge import COUNT_MODES, PRIOR_MEANS, STRATEGIES, TRAINING_MODES, LearnerConfig
 from mlncla.knowledge.report import report_summary
@@ -105,6 +112,7 @@ def register(commands: Any) -> None:
     query.add_argument("-q", "--query", type=predicate_list, default=None, metavar="PRED[,PRED]")
     query.add_argument("--explain", action="append", default=[], metavar="ATOM")
     query.add_argument("-o", "--output", type=Path, default=None)
+    add_atom_limit(query)
     query.set_defaults(run=_query)
 
     show = sub.add_parser("show", help="categories, domain sets and triplets (w, z)")
@@ -169,13 +177,16 @@ def _learn(args: argparse.Namespace) -> int:
 
 
 def _query(args: argparse.Namespace) -> int:
+    if args.output is not None:
+        check_output(args.output)
+    grounding = GroundingOptions(max_atoms=args.max_ground_atoms, merge_formulas=True)
     with KnowledgeBase.open(args.kb) as kb:
         learner = kb.learner()
         databases = [load_database(path) for path in args.evidence]
-        result = learner.query(databases, query=args.query)
+        result = learner.query(databases, query=args.query, grounding=grounding)
     text = result.format_result()
     if args.output is not None:
-        args.output.write_text(text)
+        write_output(args.output, text)
     else:
         sys.stdout.write(text)
     for atom in args.explain:
@@ -238,11 +249,13 @@ def _undo(args: argparse.Namespace) -> int:
 
 
 def _export(args: argparse.Namespace) -> int:
+    check_output(args.output)
     with KnowledgeBase.open(args.kb) as kb:
         knowledge = kb.knowledge()
     if args.format == "json":
-        args.output.write_text(json.dumps(knowledge_to_json(knowledge), indent=2) + "\n")
+        write_output(args.output, json.dumps(knowledge_to_json(knowledge), indent=2) + "\n")
     else:
-        save_mln(knowledge.to_mln()[0], args.output)
+        with writing(args.output):
+            save_mln(knowledge.to_mln()[0], args.output)
     print(f"wrote {args.output}")
     return 0

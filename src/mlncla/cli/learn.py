@@ -13,7 +13,15 @@ from pathlib import Path
 from typing import Any
 
 from mlncla.cli.commands import HELP
-from mlncla.cli.options import add_model_arguments, model_path, path_list, predicate_list
+from mlncla.cli.options import (
+    add_atom_limit,
+    add_model_arguments,
+    check_output,
+    model_path,
+    path_list,
+    predicate_list,
+    writing,
+)
 from mlncla.cli.progress import progress_bar
 from mlncla.learning import OPTIMIZERS, PRIOR_MEANS, learn_weights
 from mlncla.learning.options import METHODS as LEARNING_METHODS
@@ -94,11 +102,14 @@ def register(commands: Any) -> None:
         action="store_true",
         help="each -t file is its own world (no shared constants)",
     )
+    add_atom_limit(parser)
     parser.add_argument("-o", "--output", type=Path, default=None, metavar="LEARNED.mln")
     parser.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.output is not None:
+        check_output(args.output)
     mln = load_mln(model_path(args.model, args.input))
     if args.input and args.add_unit_clauses is None:
         print(
@@ -119,10 +130,12 @@ def run(args: argparse.Namespace) -> int:
             max_iterations=args.max_iterations,
             add_units=bool(args.add_unit_clauses),
             separate_databases=args.multiple_databases,
+            max_ground_atoms=args.max_ground_atoms,
             progress=lambda i, _value: bar(i, args.max_iterations),
         )
     if args.output is not None:
-        save_mln(result.mln, args.output)  # also warms the parsed-model cache
+        with writing(args.output):
+            save_mln(result.mln, args.output)  # also warms the parsed-model cache
     else:
         sys.stdout.write(format_mln(result.mln, expand=True))
     status = "converged" if result.converged else "NOT converged (raise --max-iterations)"

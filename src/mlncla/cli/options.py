@@ -7,11 +7,23 @@ List-valued options take comma-separated values and may be repeated, as Alchemy'
 from __future__ import annotations
 
 import argparse
+import contextlib
+import os
+from collections.abc import Iterator
 from pathlib import Path
 
-from mlncla.errors import SemanticError
+from mlncla.errors import MlnclaError, OutputFileError, SemanticError
+from mlncla.model.evidence import MAX_GROUND_ATOMS
 
-__all__ = ["model_path", "path_list", "predicate_list"]
+__all__ = [
+    "add_atom_limit",
+    "check_output",
+    "model_path",
+    "path_list",
+    "predicate_list",
+    "write_output",
+    "writing",
+]
 
 
 def predicate_list(text: str) -> list[str]:
@@ -57,3 +69,81 @@ def model_path(positional: Path | None, flagged: list[Path]) -> Path:
             hint="merge them into one file with '#include \"other.mln\"' lines",
         )
     return given[0]
+
+
+def add_atom_limit(parser: argparse.ArgumentParser) -> None:
+    """``--max-ground-atoms N`` (read as ``args.max_ground_atoms``)."""
+    parser.add_argument(
+        "--max-ground-atoms",
+        type=int,
+        default=MAX_GROUND_ATOMS,
+        metavar="N",
+        help="refuse a table of more than N ground atoms (every atom of every predicate; "
+        "default %(default)s), checked before it is allocated",
+    )
+
+
+def check_output(path: Path) -> Path:
+    """``path`` if a result can be written there, checked before the computation so that
+    no work is lost on a typo. Missing directories are not created (as Alchemy): a
+    mistyped directory would silently collect results.
+
+    Raises
+    ------
+    OutputFileError
+        The path is a directory, or its directory is missing, not a directory or not
+        writable; the message names the path and the fix.
+    """
+    parent = path.parent if str(path.parent) else Path(".")
+    if path.is_dir():
+        raise OutputFileError(
+            f"cannot write {path}: it is a directory",
+            hint=f"name a file inside it, e.g. {path / 'result.txt'}",
+        )
+    if not parent.exists():
+        raise OutputFileError(
+            f"cannot write {path}: the directory {parent} does not exist",
+            hint=f"create it first (mkdir -p {parent}) or write somewhere else",
+        )
+    if not parent.is_dir():
+        raise OutputFileError(
+            f"cannot write {path}: {parent} is not a directory",
+            hint="choose an output path inside a directory",
+        )
+    if not os.access(parent, os.W_OK | os.X_OK) or (path.exists() and not os.access(path, os.W_OK)):
+        raise OutputFileError(
+            f"cannot write {path}: permission denied",
+            hint="write somewhere you may write, or change the permissions",
+        )
+    return path
+
+
+@contextlib.contextmanager
+def writing(path: Path) -> Iterator[None]:
+    """Around the writing of ``path``: a failure (full disk, a race with the checks of
+    :func:`check_output`) becomes an :class:`OutputFileError` naming the path.
+
+    Raises
+    ------
+    OutputFileError
+    """
+    try:
+        yield
+    except OSError as error:
+        if isinstance(error, MlnclaError):
+            raise
+        raise OutputFileError(
+            f"cannot write {path}: {error.strerror or error}",
+            hint="check the path, its permissions and the free disk space",
+        ) from None
+
+
+def write_output(path: Path, text: str) -> None:
+    """Write ``text`` (UTF-8) to ``path``, as :func:`writing` says.
+
+    Raises
+    ------
+    OutputFileError
+    """
+    with writing(path):
+        path.write_text(text, encoding="utf-8")

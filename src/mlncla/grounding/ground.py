@@ -44,7 +44,7 @@ from mlncla.grounding.join import ClausePlan, enumerate_clause, plan_clause
 from mlncla.grounding.merge import FactorArrays, merge_factors
 from mlncla.grounding.network import GroundNetwork
 from mlncla.grounding.program import FormulaProgram
-from mlncla.model.evidence import Evidence
+from mlncla.model.evidence import MAX_GROUND_ATOMS, Evidence
 from mlncla.model.mln import MLN
 from mlncla.options import Flag, Integer, validate
 
@@ -61,6 +61,11 @@ class GroundingOptions:
         Refuse (with :class:`GroundingLimitError`) when the estimated candidate groundings
         x literals over all formulas would exceed this; raise it or add evidence to go
         further. The estimate follows the evidence (see :func:`estimate_groundings`).
+    max_atoms
+        Refuse to build the table of ground atoms (one entry per atom of every
+        predicate) when it would hold more than this; checked before it is allocated,
+        where the evidence is built from databases (:func:`mlncla.infer` passes it on
+        to :meth:`Evidence.from_databases <mlncla.model.Evidence.from_databases>`).
     chunk_literals
         Bindings are processed in chunks of about this many literal slots (memory bound).
     merge_formulas
@@ -80,6 +85,7 @@ class GroundingOptions:
     """
 
     max_literals: int = 200_000_000
+    max_atoms: int = MAX_GROUND_ATOMS
     chunk_literals: int = 4_000_000
     merge_formulas: bool = False
 
@@ -87,6 +93,7 @@ class GroundingOptions:
         validate(
             self,
             max_literals=Integer(low=1),
+            max_atoms=Integer(low=1),
             chunk_literals=Integer(low=1),
             merge_formulas=Flag(),
         )

@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from mlncla.errors import HardConstraintError, InferenceError
+from mlncla.errors import HardConstraintError, InferenceError, guard_memory
 from mlncla.grounding import (
     Components,
     GroundingOptions,
@@ -32,6 +32,7 @@ from mlncla.grounding import (
     find_components,
     ground,
 )
+from mlncla.inference.advice import gibbs_on_hard_warnings
 from mlncla.inference.algorithms import ALGORITHMS, LocalSolution, SamplerOptions
 from mlncla.inference.chains import per_chain_samples
 from mlncla.inference.exact import solve_exact
@@ -104,6 +105,12 @@ class InferenceOptions:
         )
 
 
+@guard_memory(
+    "inference",
+    "ground less: add evidence, lower --max-ground-literals / --max-ground-atoms "
+    "(GroundingOptions(max_literals=..., max_atoms=...)) so that the limits refuse it up "
+    "front, or query fewer predicates",
+)
 def infer(
     mln: MLN,
     evidence: Evidence | Sequence[Database] = (),
@@ -137,6 +144,10 @@ def infer(
     ------
     HardConstraintError
         Evidence violates a hard formula, or the hard formulas cannot hold together.
+    GroundingLimitError
+        The atom table or the ground network would exceed the grounding options' limits.
+    OutOfMemoryError
+        The machine ran out of memory all the same.
     OptionError
         A bad option (name or value).
     InferenceError
@@ -155,11 +166,12 @@ def infer(
     """
     options = resolve(InferenceOptions, options, overrides)
     started = time.perf_counter()
-    resolved = resolve_query(mln, evidence, query)
-    evidence = resolved.evidence
     # Identical ground clauses of different formulas are merged (weights summed), as
     # Alchemy does: the same distribution with fewer factors.
-    network = ground(mln, evidence, options.grounding or GroundingOptions(merge_formulas=True))
+    grounding = options.grounding or GroundingOptions(merge_formulas=True)
+    resolved = resolve_query(mln, evidence, query, max_atoms=grounding.max_atoms)
+    evidence = resolved.evidence
+    network = ground(mln, evidence, grounding)
     components = find_components(network)
     w = network.mln.weights if weights is None else np.asarray(weights, dtype=np.float64)
     if w.shape != network.mln.weights.shape:
@@ -205,6 +217,11 @@ def infer(
     for message in given:
         logger.info(message)
     warnings: list[str] = []
+    if options.method == "gibbs" and len(sampled):
+        flagged = near_deterministic(network, components, w)
+        warnings += gibbs_on_hard_warnings(
+            network, components, sampled, flagged, w, NEAR_DETERMINISTIC_WEIGHT
+        )
     # one progress bar over all groups: each group's count is offset by the ones before
     per_group = options.chains * (
         options.burn_in + per_chain_samples(options.samples, options.chains)

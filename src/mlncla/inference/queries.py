@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mlncla.errors import InferenceError
-from mlncla.model.evidence import Database, Evidence, Truth
+from mlncla.model.evidence import MAX_GROUND_ATOMS, Database, Evidence, Truth
 from mlncla.model.mln import MLN
 from mlncla.model.query import QueryAtom
 from mlncla.model.typing import undeclared_predicate
@@ -46,12 +46,19 @@ class ResolvedQuery:
 
 
 def resolve_query(
-    mln: MLN, evidence: Evidence | Sequence[Database], query: Iterable[str | QueryAtom]
+    mln: MLN,
+    evidence: Evidence | Sequence[Database],
+    query: Iterable[str | QueryAtom],
+    *,
+    max_atoms: int = MAX_GROUND_ATOMS,
 ) -> ResolvedQuery:
-    """Parse ``query`` and build the evidence it is answered against.
+    """Parse ``query`` and build the evidence it is answered against (of at most
+    ``max_atoms`` ground atoms, when it is built here).
 
     Raises
     ------
+    GroundingLimitError
+        The evidence to build would have more than ``max_atoms`` ground atoms.
     InferenceError
         No query given.
     MlnSyntaxError, UndeclaredPredicateError, ArityError, DomainError
@@ -66,7 +73,7 @@ def resolve_query(
     for q in queries:
         if not mln.signature.has_predicate(q.predicate):
             raise undeclared_predicate(q.predicate, mln.signature, None)
-    built = _evidence_for(mln, evidence, frozenset(q.predicate for q in queries))
+    built = _evidence_for(mln, evidence, frozenset(q.predicate for q in queries), max_atoms)
     ground = [q.atom_ids(built.index) for q in queries if q.is_ground]
     return ResolvedQuery(
         evidence=built,
@@ -76,10 +83,10 @@ def resolve_query(
 
 
 def _evidence_for(
-    mln: MLN, evidence: Evidence | Sequence[Database], query: frozenset[str]
+    mln: MLN, evidence: Evidence | Sequence[Database], query: frozenset[str], max_atoms: int
 ) -> Evidence:
     if isinstance(evidence, Evidence):
         if query <= evidence.query:
             return evidence
-        return evidence.rebuilt(mln.signature, query)
-    return Evidence.from_databases(mln.signature, list(evidence), query=query)
+        return evidence.rebuilt(mln.signature, query, max_atoms)
+    return Evidence.from_databases(mln.signature, list(evidence), query=query, max_atoms=max_atoms)

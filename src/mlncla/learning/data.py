@@ -11,16 +11,21 @@ from collections.abc import Sequence
 import numpy as np
 
 from mlncla.errors import EvidenceError
-from mlncla.model.evidence import Database, Evidence, extend_signature
+from mlncla.model.evidence import MAX_GROUND_ATOMS, Database, Evidence, extend_signature
 from mlncla.model.mln import MLN
 
 __all__ = ["hide", "training_worlds"]
 
 
 def training_worlds(
-    mln: MLN, databases: Sequence[Database], *, separate: bool = False
+    mln: MLN,
+    databases: Sequence[Database],
+    *,
+    separate: bool = False,
+    max_atoms: int = MAX_GROUND_ATOMS,
 ) -> list[Evidence]:
-    """One fully observed world per database (``separate``) or one for all of them.
+    """One fully observed world per database (``separate``) or one for all of them, each
+    of at most ``max_atoms`` ground atoms.
 
     Separate databases do not share constants (Alchemy's ``-multipleDatabases``); joined
     ones form a single world over the union of their constants.
@@ -29,6 +34,8 @@ def training_worlds(
     ------
     EvidenceError
         If a database marks an atom unknown.
+    GroundingLimitError
+        If a world would have more than ``max_atoms`` ground atoms.
     """
     if not databases:
         raise EvidenceError("no training database given", hint="pass at least one .db")
@@ -43,7 +50,9 @@ def training_worlds(
     )
     worlds = []
     for group in groups:
-        evidence = Evidence.from_databases(base, group, closed_world=everything)
+        evidence = Evidence.from_databases(
+            base, group, closed_world=everything, max_atoms=max_atoms
+        )
         unknown = np.flatnonzero(evidence.values == -1)
         if len(unknown):
             literal = next(lit for db in group for lit in db.literals if lit.truth == -1)

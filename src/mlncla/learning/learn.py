@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from mlncla.errors import EvidenceError, MlnclaError
+from mlncla.errors import EvidenceError, MlnclaError, guard_memory
 from mlncla.learning.data import training_worlds
 from mlncla.learning.objective import Objective, Penalized
 from mlncla.learning.optimizers import OPTIMIZERS, OptimizerOptions
@@ -127,6 +127,11 @@ def _per_formula(name: str, value: float | str | tuple[float, ...], n: int) -> N
     return per_formula
 
 
+@guard_memory(
+    "weight learning",
+    "learn from smaller worlds (split the training data, --multiple-databases), or lower "
+    "--max-ground-atoms (max_ground_atoms=...) so that the limit refuses it up front",
+)
 def learn_weights(
     mln: MLN,
     databases: Sequence[Database],
@@ -170,6 +175,10 @@ def learn_weights(
         Bad training data, or (discriminative) no query predicate.
     EvidenceError
         The training data holds no atom of any query predicate, or unknown atoms.
+    GroundingLimitError
+        A training world would have more than ``max_ground_atoms`` ground atoms.
+    OutOfMemoryError
+        The machine ran out of memory all the same.
 
     Examples
     --------
@@ -199,7 +208,9 @@ def learn_weights(
         mln = add_unit_clauses(
             mln, [p.name for p in mln.signature.predicates if p.name in observed]
         )
-    worlds = training_worlds(mln, databases, separate=options.separate_databases)
+    worlds = training_worlds(
+        mln, databases, separate=options.separate_databases, max_atoms=options.max_ground_atoms
+    )
     if query and not observed & set(query):
         raise EvidenceError(
             f"the training databases hold no atom of the query predicate(s) {', '.join(query)}",

@@ -8,6 +8,7 @@ from typing import Any
 
 from mlncla.learning.optimizers import OPTIMIZERS
 from mlncla.learning.pll import WEIGHTINGS
+from mlncla.model.evidence import MAX_GROUND_ATOMS
 from mlncla.options import Flag, Integer, OneOf, Real, Rule, validate
 
 __all__ = ["CURVATURES", "DEFAULTS", "METHODS", "PRIOR_MEANS", "LearningOptions"]
@@ -94,6 +95,9 @@ class LearningOptions:
         counts otherwise); ``"none"`` (default) skips it.
     learning_rate
         Step size of the fixed-rate optimizers (``perceptron``, ``adagrad``); None: 0.01.
+    max_ground_atoms
+        Refuse a training world of more ground atoms than this (its atom table is sized
+        before it is allocated; as ``GroundingOptions.max_atoms`` for inference).
 
     >>> LearningOptions(method="generative").resolved_optimizer
     'lbfgs'
@@ -114,6 +118,7 @@ class LearningOptions:
     seed: int = 0
     curvature: str = "none"
     learning_rate: float | None = None
+    max_ground_atoms: int = MAX_GROUND_ATOMS
 
     def __post_init__(self) -> None:
         validate(
@@ -133,6 +138,7 @@ class LearningOptions:
             seed=Integer(),
             curvature=OneOf(*CURVATURES),
             learning_rate=Real(low=0.0, open_low=True, optional=True),
+            max_ground_atoms=Integer(low=1),
         )
         # arrays are kept as tuples: the options stay hashable and comparable
         for name in ("prior_stdev", "prior_mean"):

@@ -10,6 +10,7 @@ other predicate is open (unlisted atoms unknown). ``?P(A)`` marks one atom unkno
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from enum import IntEnum
@@ -21,12 +22,28 @@ from mlncla.errors import (
     BlockConstraintError,
     ContradictoryEvidenceError,
     DeclarationError,
+    GroundingLimitError,
     SourceSpan,
 )
 from mlncla.model.signature import Signature
 from mlncla.model.typing import check_atom_signature, undeclared_predicate
 
-__all__ = ["AtomIndex", "Database", "Evidence", "GroundLiteral", "Truth", "extend_signature"]
+__all__ = [
+    "MAX_GROUND_ATOMS",
+    "AtomIndex",
+    "Database",
+    "Evidence",
+    "GroundLiteral",
+    "Truth",
+    "check_atom_table",
+    "extend_signature",
+]
+
+# The default bound on the ground atom table (one int8 per atom, and inference keeps a few
+# arrays of that length): 50 million atoms are 50 MB of evidence and a few hundred MB of
+# working arrays, well inside a laptop; a typo'd arity or an open domain that collected
+# thousands of constants is refused up front instead of dying in an allocation.
+MAX_GROUND_ATOMS = 50_000_000
 
 
 class Truth(IntEnum):
@@ -121,11 +138,11 @@ class AtomIndex:
         total = 0
         for name in self._names:
             self.offsets[name] = total
-            total += int(np.prod(self.shapes[name], dtype=np.int64))
+            total += math.prod(self.shapes[name])  # Python ints: exact beyond int64
         self.size = total
 
     def count(self, predicate: str) -> int:
-        return int(np.prod(self.shapes[predicate], dtype=np.int64))
+        return math.prod(self.shapes[predicate])
 
     def span_of(self, predicate: str) -> range:
         start = self.offsets[predicate]
@@ -236,6 +253,7 @@ class Evidence:
         query: Iterable[str] = (),
         open_world: Iterable[str] = (),
         closed_world: Iterable[str] = (),
+        max_atoms: int = MAX_GROUND_ATOMS,
     ) -> Evidence:
         """Validate the databases against ``signature`` and build the truth array.
 
@@ -245,9 +263,14 @@ class Evidence:
             Query predicates: always open world (listed atoms stay fixed).
         open_world, closed_world
             Per-predicate overrides of the default world assumption.
+        max_atoms
+            Refuse to build a truth array of more ground atoms than this (checked before
+            anything is allocated; see :func:`check_atom_table`).
 
         Raises
         ------
+        GroundingLimitError
+            The signature has more than ``max_atoms`` ground atoms.
         UndeclaredPredicateError, ArityError, DeclarationError
             A literal does not fit the declarations.
         ContradictoryEvidenceError
@@ -266,6 +289,7 @@ class Evidence:
             raise ValueError(f"predicates both open and closed world: {sorted(both)}")
         signature = extend_signature(signature, databases)
         index = AtomIndex(signature)
+        check_atom_table(index, max_atoms)
 
         in_evidence = {lit.predicate for db in databases for lit in db.literals}
         closed = frozenset(
@@ -298,9 +322,12 @@ class Evidence:
             open_world=open_set,
         )
 
-    def rebuilt(self, signature: Signature, query: Iterable[str] = ()) -> Evidence:
+    def rebuilt(
+        self, signature: Signature, query: Iterable[str] = (), max_atoms: int = MAX_GROUND_ATOMS
+    ) -> Evidence:
         """The same databases and world settings over ``signature``, with ``query`` added
-        to the query predicates (which are open world).
+        to the query predicates (which are open world); ``max_atoms`` as in
+        :meth:`from_databases`.
 
         >>> from mlncla.model.signature import Domain, PredicateDecl
         >>> sig = Signature((Domain("p", ("A",)),), (PredicateDecl("F", ("p",)),
@@ -317,6 +344,7 @@ class Evidence:
             query=wanted,
             open_world=self.open_world - wanted,
             closed_world=self.closed_world - wanted,
+            max_atoms=max_atoms,
         )
 
     def counts(self, predicate: str) -> dict[str, int]:
@@ -328,6 +356,57 @@ class Evidence:
             "false": int(np.count_nonzero(part == Truth.FALSE)),
             "unknown": int(np.count_nonzero(part == Truth.UNKNOWN)),
         }
+
+
+def _bytes(count: int) -> str:
+    size = float(count)
+    for unit in ("bytes", "KiB", "MiB", "GiB", "TiB", "PiB"):
+        if size < 1024 or unit == "PiB":
+            return f"{size:,.0f} {unit}"
+        size /= 1024
+    raise AssertionError("unreachable")
+
+
+def check_atom_table(index: AtomIndex, max_atoms: int) -> None:
+    """Refuse an atom table of more than ``max_atoms`` ground atoms, before it exists.
+
+    Every ground atom of every predicate gets one int8 in the evidence array (and a few
+    more bytes in inference's working arrays), so the table is sized by the product of
+    each predicate's domain sizes, whatever the formulas or the evidence.
+
+    Raises
+    ------
+    GroundingLimitError
+        Naming the largest predicate, the counts and the option that raises the limit.
+
+    Examples
+    --------
+    >>> from mlncla.model.signature import Domain, PredicateDecl
+    >>> sig = Signature((Domain("t", ("A", "B"), True),), (PredicateDecl("R", ("t", "t")),))
+    >>> check_atom_table(AtomIndex(sig), 4)
+    >>> check_atom_table(AtomIndex(sig), 3)  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    mlncla.errors.GroundingLimitError: the ground atom table would hold 4 ground atoms ...
+    """
+    if index.size <= max_atoms:
+        return
+    decl = max(index.signature.predicates, key=lambda p: index.count(p.name))
+    sizes = index.shapes[decl.name]
+    count = f"{index.count(decl.name):,} atoms"
+    if len(sizes) > 1:  # show where the count comes from: 1,000^4 = ...
+        product = " x ".join(f"{n:,}" for n in sizes)
+        if len(set(sizes)) == 1:
+            product = f"{sizes[0]:,}^{len(sizes)}"
+        count = f"{product} = {count}"
+    raise GroundingLimitError(
+        f"the ground atom table would hold {index.size:,} ground atoms (about "
+        f"{_bytes(index.size)}), above the limit of {max_atoms:,} ground atoms; largest: "
+        f"{decl.name}({','.join(decl.domains)}) with {count}",
+        hint="raise the limit (mlncla infer/learn/kb query --max-ground-atoms N, "
+        "GroundingOptions(max_atoms=...)) if the memory is there, or give the predicate "
+        "fewer arguments or its domains fewer constants",
+    )
 
 
 def _describe(lit: GroundLiteral) -> str:

@@ -17,7 +17,7 @@ from lark import Lark, Token, Transformer
 from lark.exceptions import UnexpectedInput, VisitError
 
 from mlncla.errors import MlnclaError, MlnSyntaxError, SourceSpan, UnsupportedSyntaxError
-from mlncla.model.evidence import Database, Evidence, GroundLiteral, Truth
+from mlncla.model.evidence import MAX_GROUND_ATOMS, Database, Evidence, GroundLiteral, Truth
 from mlncla.model.mln import MLN
 from mlncla.model.signature import Signature
 from mlncla.syntax.mln_transformer import canonical_integer
@@ -197,13 +197,17 @@ def load_evidence(
     query: Iterable[str] = (),
     open_world: Iterable[str] = (),
     closed_world: Iterable[str] = (),
+    max_atoms: int = MAX_GROUND_ATOMS,
 ) -> Evidence:
-    """Read evidence databases and validate them against a model, as Alchemy's ``-e``.
+    """Read evidence databases and validate them against a model, as Alchemy's ``-e``
+    (``max_atoms`` as in :meth:`~mlncla.model.Evidence.from_databases`).
 
     Raises
     ------
     InputFileError, MlnSyntaxError, SemanticError
         With the file, line and column of the offending literal.
+    GroundingLimitError
+        The model and evidence have more than ``max_atoms`` ground atoms.
     """
     signature = model.signature if isinstance(model, MLN) else model
     return Evidence.from_databases(
@@ -212,4 +216,5 @@ def load_evidence(
         query=query,
         open_world=open_world,
         closed_world=closed_world,
+        max_atoms=max_atoms,
     )
