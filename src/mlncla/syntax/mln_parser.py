@@ -42,6 +42,7 @@ from mlncla.model.mln import MLN, FormulaTemplate
 from mlncla.model.signature import Domain, PredicateDecl, Signature
 from mlncla.model.typing import check_formula
 from mlncla.syntax.functions import FunctionUse
+from mlncla.syntax.includes import MAX_INCLUDE_DEPTH, include_target, read_included
 from mlncla.syntax.lexing import LineContinuation
 from mlncla.syntax.mln_transformer import (
     DeclarationAtom,
@@ -61,7 +62,6 @@ from mlncla.syntax.type_items import type_constants
 __all__ = ["MAX_INCLUDE_DEPTH", "load_mln", "parse_mln", "save_mln"]
 
 _TYPE_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_']*(-[A-Za-z0-9_']+)*")
-MAX_INCLUDE_DEPTH = 100  # files open at once through #include
 
 
 @lru_cache(maxsize=1)
@@ -139,8 +139,8 @@ class _Builder:
                 case TypeStatement():
                     self.type_declaration(statement)
                 case IncludeStatement():
-                    target, resolved = self.include_target(statement, here)
-                    text = read_source(target)
+                    target, resolved = include_target(statement, here, self.including)
+                    text = read_included(statement, target)
                     self.including.append(resolved)
                     stack.append((iter(_statements(text)), resolved.parent, True))
                 case FunctionStatement():
@@ -154,44 +154,6 @@ class _Builder:
                             span=statement.span,
                             hint="split the formula into several",
                         ) from None
-
-    # -- includes ------------------------------------------------------------------------
-    def include_target(
-        self, statement: IncludeStatement, directory: Path | None
-    ) -> tuple[Path, Path]:
-        """The included file as written (for messages) and resolved (to spot cycles)."""
-        target = Path(statement.path)
-        if not target.is_absolute():
-            target = (directory or Path.cwd()) / target
-        try:
-            resolved = target.resolve()
-        except (RuntimeError, OSError) as exc:  # a symlink loop (RuntimeError before 3.13)
-            raise IncludeError(
-                f'#include "{statement.path}": cannot resolve {target} ({exc})',
-                span=statement.span,
-                hint="the path is a loop of symbolic links; point it at a real file",
-            ) from None
-        if len(self.including) >= MAX_INCLUDE_DEPTH:
-            raise IncludeError(
-                f'#include "{statement.path}": more than {MAX_INCLUDE_DEPTH} files '
-                "included inside each other",
-                span=statement.span,
-                hint="flatten the chain of #include files",
-            )
-        if resolved in self.including:
-            chain = " -> ".join(p.name for p in (*self.including, resolved))
-            raise IncludeError(
-                f"#include cycle: {chain}",
-                span=statement.span,
-                hint="remove one of the #include lines",
-            )
-        if not resolved.is_file():
-            raise IncludeError(
-                f'#include "{statement.path}": no such file ({target})',
-                span=statement.span,
-                hint="paths are relative to the including file",
-            )
-        return target, resolved
 
     # -- declarations --------------------------------------------------------------------
     def type_declaration(self, statement: TypeStatement) -> None:

@@ -69,7 +69,11 @@ class SourceText:
 
 
 def read_source(path: str | Path) -> SourceText:
-    """Read a UTF-8 file; missing or unreadable files raise :class:`InputFileError`."""
+    """Read a UTF-8 file; missing or unreadable files raise :class:`InputFileError`.
+
+    A leading byte-order mark (Windows editors write one) is dropped, as Alchemy reads
+    such files; it is not part of the first line, so positions stay those an editor shows.
+    """
     p = Path(path)
     try:
         text = p.read_text(encoding="utf-8")
@@ -85,7 +89,9 @@ def read_source(path: str | Path) -> SourceText:
         ) from None
     except OSError as exc:
         raise InputFileError(f"cannot read {p}: {exc.strerror}") from None
-    return SourceText(text, str(path))
+    except ValueError as exc:  # a NUL byte in the name
+        raise InputFileError(f"cannot read {p!r}: {exc}", hint="remove the NUL") from None
+    return SourceText(text.removeprefix("\ufeff"), str(path))
 
 
 def _expected(names: Sequence[str]) -> str:
