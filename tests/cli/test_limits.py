@@ -42,7 +42,7 @@ def test_a_4_ary_predicate_over_1000_constants_is_refused_within_a_second(
     assert "R(t,t,t,t)" in err
     assert "R(t,t,t,t) with 1,000^4 = 1,000,000,000,000 atoms" in err
     assert "931 GiB" in err
-    assert "limit of 50,000,000" in err
+    assert "limit of 200,000,000" in err
     assert "--max-ground-atoms" in err
     assert "Traceback" not in err
 

@@ -21,7 +21,7 @@ SMALL = "p = {A, B}\nS(p)\nC(p)\n1.5 !S(x) v C(x)\n"
 
 
 def test_the_default_atom_limit_is_the_grounding_options_default() -> None:
-    assert GroundingOptions().max_atoms == MAX_GROUND_ATOMS == 50_000_000
+    assert GroundingOptions().max_atoms == MAX_GROUND_ATOMS == 200_000_000
 
 
 def test_an_atom_table_above_the_limit_names_the_predicate_count_and_option() -> None:

@@ -39,11 +39,12 @@ __all__ = [
     "extend_signature",
 ]
 
-# The default bound on the ground atom table (one int8 per atom, and inference keeps a few
-# arrays of that length): 50 million atoms are 50 MB of evidence and a few hundred MB of
-# working arrays, well inside a laptop; a typo'd arity or an open domain that collected
-# thousands of constants is refused up front instead of dying in an allocation.
-MAX_GROUND_ATOMS = 50_000_000
+# The default bound on the ground atom table, one int8 per atom of every predicate (and a
+# copy or two in grounding): 200 million atoms are 200 MB, inside a laptop, and above the
+# 10^8 Friends atoms of 10,000 people (the scale benchmarks' largest). A typo'd arity or an
+# open domain that collected thousands of constants is refused up front instead of dying
+# in an allocation (a 4-ary predicate over 1,000 constants: 10^12 atoms, 931 GiB).
+MAX_GROUND_ATOMS = 200_000_000
 
 
 class Truth(IntEnum):
