@@ -67,21 +67,27 @@ def test_the_atom_limit_is_validated() -> None:
         GroundingOptions(max_atoms=0)
 
 
-def test_memory_error_in_inference_becomes_a_typed_error(monkeypatch: pytest.MonkeyPatch) -> None:
-    grounding = importlib.import_module("mlncla.grounding.ground")
-
+@pytest.mark.parametrize(
+    ("module", "name", "stage"),
+    [
+        ("mlncla.grounding.ground", "merge_factors", "grounding"),
+        ("mlncla.inference.engine", "find_components", "inference"),
+    ],
+)
+def test_memory_error_in_inference_becomes_a_typed_error(
+    module: str, name: str, stage: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
     def exhausted(*_args: object, **_kwargs: object) -> np.ndarray:
         raise MemoryError("Unable to allocate 12.0 GiB for an array")
 
-    monkeypatch.setattr(grounding, "merge_factors", exhausted)
+    monkeypatch.setattr(importlib.import_module(module), name, exhausted)
     mln = parse_mln(SMALL)
     with pytest.raises(OutOfMemoryError) as info:
         infer(mln, [], query=["C"])
     assert isinstance(info.value, MlnclaError) and isinstance(info.value, MemoryError)
     text = str(info.value)
-    assert text.startswith("out of memory during inference")
-    assert "Unable to allocate 12.0 GiB" in text
-    assert "max_literals" in text
+    assert text.startswith(f"out of memory during {stage} (Unable to allocate 12.0 GiB")
+    assert "--max-ground-literals" in text  # the way to be refused up front instead
 
 
 def test_memory_error_in_learning_becomes_a_typed_error(monkeypatch: pytest.MonkeyPatch) -> None:

@@ -35,7 +35,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from mlncla.errors import GroundingLimitError
+from mlncla.errors import GroundingLimitError, guard_memory
 from mlncla.grounding.atoms import AtomSets
 from mlncla.grounding.blocks import propagate_blocks
 from mlncla.grounding.evaluate import Layout, evaluate, hard_violation, layout
@@ -168,6 +168,11 @@ def _ptr(counts: NDArray[np.generic]) -> NDArray[np.int64]:
     return np.concatenate(([0], np.cumsum(counts))).astype(np.int64)
 
 
+@guard_memory(
+    "grounding",
+    "lower GroundingOptions(max_literals=...) (--max-ground-literals) so that the estimate "
+    "refuses it up front, add evidence, or use fewer variables per formula",
+)
 def ground(mln: MLN, evidence: Evidence, options: GroundingOptions | None = None) -> GroundNetwork:
     """Ground ``mln`` against ``evidence``.
 
@@ -178,6 +183,8 @@ def ground(mln: MLN, evidence: Evidence, options: GroundingOptions | None = None
     ------
     GroundingLimitError
         If the estimated size exceeds ``options.max_literals``.
+    OutOfMemoryError
+        If the machine runs out of memory all the same.
     HardConstraintError
         If the evidence violates a hard formula (names the formula, its line and the
         evidence atoms at fault) or an exactly-one block.
