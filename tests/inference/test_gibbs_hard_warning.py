@@ -7,6 +7,7 @@ import itertools
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from mlncla.cli import main
@@ -56,6 +57,26 @@ def test_hard_clauses_are_named_as_such() -> None:
     assert "hard clauses" in message
     (message,) = _advice(_run(STRONG, "gibbs"))
     assert f"|w| >= {NEAR_DETERMINISTIC_WEIGHT:g}" in message
+
+
+EQUIVALENT = _model("Smokes(x) ^ Next(x, y) => Smokes(y).\nSmokes(y) ^ Next(x, y) => Smokes(x).")
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_a_frozen_chain_is_wrong_and_only_the_warning_says_so(seed: int) -> None:
+    # The hard clauses allow two worlds, all smoke or none (with -3 per smoker, exact
+    # P = 1 / (1 + e^24) = 3.8e-11 per atom); no single flip leads from one to the
+    # other, so a Gibbs chain stays in the world it starts in and reports 0 or 1 (1 for
+    # seeds 2 and 3). One chain gives split-R-hat nothing to compare: the advice is the
+    # only warning.
+    mln = parse_mln(EQUIVALENT)
+    db = parse_database(CHAIN)
+    exact = infer(mln, [db], query=["Smokes"], method="exact").probabilities
+    assert exact == pytest.approx(1 / (1 + np.exp(24.0)), rel=1e-9)
+    result = infer(mln, [db], query=["Smokes"], method="gibbs", chains=1, seed=seed)
+    assert set(result.probabilities.tolist()) <= {0.0, 1.0}
+    (message,) = result.diagnostics.warnings
+    assert message == _advice(result.diagnostics.warnings)[0]
 
 
 @pytest.mark.parametrize("method", ["auto", "mcsat"])
