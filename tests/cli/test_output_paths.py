@@ -31,6 +31,7 @@ def _commands(files: dict[str, Path]) -> dict[str, list[str]]:
     return {
         "infer": ["infer", str(files["model"]), "-e", str(files["test"]), "-q", "C"],
         "learn": ["learn", str(files["model"]), "-t", str(files["train"]), "-q", "C"],
+        "learn-structure": ["learn-structure", str(files["model"]), "-t", str(files["train"])],
         "kb export": ["kb", "export", str(files["kb"])],
         "kb query": ["kb", "query", str(files["kb"]), "-e", str(files["test"]), "-q", "C"],
     }
@@ -40,6 +41,7 @@ def _commands(files: dict[str, Path]) -> dict[str, list[str]]:
 COMPUTATION = {
     "infer": ("mlncla.cli.infer", "infer"),
     "learn": ("mlncla.cli.learn", "learn_weights"),
+    "learn-structure": ("mlncla.cli.learn_structure", "learn_structure"),
     "kb export": ("mlncla.cli.kb", "KnowledgeBase"),
     "kb query": ("mlncla.cli.kb", "KnowledgeBase"),
 }
@@ -96,3 +98,20 @@ def test_the_check_is_a_typed_error(tmp_path: Path) -> None:
         check_output(tmp_path / "no" / "such" / "file.txt")
     assert isinstance(info.value, OSError)
     assert check_output(tmp_path / "file.txt") == tmp_path / "file.txt"
+
+
+def test_a_failed_write_is_a_typed_error_naming_the_path(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import errno
+
+    from mlncla.cli.options import write_output
+
+    def full(*_args: object, **_kwargs: object) -> None:
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(Path, "write_text", full)
+    target = tmp_path / "out.txt"
+    with pytest.raises(OutputFileError) as info:
+        write_output(target, "x")
+    assert str(info.value).startswith(f"cannot write {target}: No space left on device")

@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import Any
 
 from mlncla.cli.commands import HELP
-from mlncla.cli.options import predicate_list
+from mlncla.cli.options import check_output, predicate_list, writing
 from mlncla.cli.progress import progress_bar
 from mlncla.structure import StructureResult, learn_structure
 from mlncla.syntax import format_mln, load_database, load_mln, save_mln
@@ -85,6 +85,8 @@ def register(commands: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.output is not None:
+        check_output(args.output)
     mln = load_mln(args.model)
     databases = [load_database(path) for path in args.train]
     with progress_bar("structure search", unit=" clauses") as bar:
@@ -104,7 +106,8 @@ def run(args: argparse.Namespace) -> int:
             progress=lambda clauses, score: bar(clauses, args.max_clauses, f"score {score:.5g}"),
         )
     if args.output is not None:
-        save_mln(result.mln, args.output)  # also warms the parsed-model cache
+        with writing(args.output):
+            save_mln(result.mln, args.output)  # also warms the parsed-model cache
     else:
         sys.stdout.write(format_mln(result.mln, expand=True))
     sys.stderr.write(summary(result))
