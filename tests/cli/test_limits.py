@@ -99,3 +99,16 @@ def test_running_out_of_memory_is_an_error_not_a_traceback(
     assert err.startswith("error: out of memory")
     assert "--max-ground-literals" in err  # the fix offered
     assert "Traceback" not in err
+
+
+def test_a_memory_error_outside_the_library_guards_is_still_an_error(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    def exhausted(*_args: object, **_kwargs: object) -> None:
+        raise MemoryError
+
+    monkeypatch.setattr(importlib.import_module("mlncla.cli.infer"), "load_mln", exhausted)
+    model = _write(tmp_path, "small.mln", SMALL)
+    assert main(["infer", str(model), "-q", "C"]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith("error: out of memory\nhint: ask for less")
