@@ -115,3 +115,14 @@ def test_a_failed_write_is_a_typed_error_naming_the_path(
     with pytest.raises(OutputFileError) as info:
         write_output(target, "x")
     assert str(info.value).startswith(f"cannot write {target}: No space left on device")
+
+
+def test_output_with_a_name_too_long_for_the_file_system(
+    files: dict[str, Path], capsys: pytest.CaptureFixture[str]
+) -> None:
+    target = files["dir"] / ("x" * 300)
+    capsys.readouterr()
+    assert main([*_commands(files)["infer"], "-o", str(target)]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith(f"error: cannot write {target}: File name too long")
+    assert "hint: use a shorter path" in err

@@ -94,6 +94,19 @@ def check_output(path: Path) -> Path:
         The path is a directory, or its directory is missing, not a directory or not
         writable; the message names the path and the fix.
     """
+    try:
+        _check_output(path)
+    except OSError as error:  # the OS refuses the name itself (too long)
+        if isinstance(error, MlnclaError):
+            raise
+        raise OutputFileError(
+            f"cannot write {path}: {error.strerror or error}",
+            hint="use a shorter path (at most 255 bytes per name)",
+        ) from None
+    return path
+
+
+def _check_output(path: Path) -> None:
     parent = path.parent if str(path.parent) else Path(".")
     if path.is_dir():
         raise OutputFileError(
@@ -115,7 +128,6 @@ def check_output(path: Path) -> Path:
             f"cannot write {path}: permission denied",
             hint="write somewhere you may write, or change the permissions",
         )
-    return path
 
 
 @contextlib.contextmanager
