@@ -10,6 +10,7 @@ other predicate is open (unlisted atoms unknown). ``?P(A)`` marks one atom unkno
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from enum import IntEnum
@@ -23,10 +24,20 @@ from mlncla.errors import (
     DeclarationError,
     SourceSpan,
 )
+from mlncla.model.limits import MAX_GROUND_ATOMS, check_atom_table
 from mlncla.model.signature import Signature
 from mlncla.model.typing import check_atom_signature, undeclared_predicate
 
-__all__ = ["AtomIndex", "Database", "Evidence", "GroundLiteral", "Truth", "extend_signature"]
+__all__ = [
+    "MAX_GROUND_ATOMS",
+    "AtomIndex",
+    "Database",
+    "Evidence",
+    "GroundLiteral",
+    "Truth",
+    "check_atom_table",
+    "extend_signature",
+]
 
 
 class Truth(IntEnum):
@@ -121,11 +132,11 @@ class AtomIndex:
         total = 0
         for name in self._names:
             self.offsets[name] = total
-            total += int(np.prod(self.shapes[name], dtype=np.int64))
+            total += math.prod(self.shapes[name])  # Python ints: exact beyond int64
         self.size = total
 
     def count(self, predicate: str) -> int:
-        return int(np.prod(self.shapes[predicate], dtype=np.int64))
+        return math.prod(self.shapes[predicate])
 
     def span_of(self, predicate: str) -> range:
         start = self.offsets[predicate]
@@ -236,6 +247,7 @@ class Evidence:
         query: Iterable[str] = (),
         open_world: Iterable[str] = (),
         closed_world: Iterable[str] = (),
+        max_atoms: int = MAX_GROUND_ATOMS,
     ) -> Evidence:
         """Validate the databases against ``signature`` and build the truth array.
 
@@ -245,9 +257,14 @@ class Evidence:
             Query predicates: always open world (listed atoms stay fixed).
         open_world, closed_world
             Per-predicate overrides of the default world assumption.
+        max_atoms
+            Refuse to build a truth array of more ground atoms than this (checked before
+            anything is allocated; see :func:`check_atom_table`).
 
         Raises
         ------
+        GroundingLimitError
+            The signature has more than ``max_atoms`` ground atoms.
         UndeclaredPredicateError, ArityError, DeclarationError
             A literal does not fit the declarations.
         ContradictoryEvidenceError
@@ -266,6 +283,7 @@ class Evidence:
             raise ValueError(f"predicates both open and closed world: {sorted(both)}")
         signature = extend_signature(signature, databases)
         index = AtomIndex(signature)
+        check_atom_table(index, max_atoms)
 
         in_evidence = {lit.predicate for db in databases for lit in db.literals}
         closed = frozenset(
@@ -298,9 +316,12 @@ class Evidence:
             open_world=open_set,
         )
 
-    def rebuilt(self, signature: Signature, query: Iterable[str] = ()) -> Evidence:
+    def rebuilt(
+        self, signature: Signature, query: Iterable[str] = (), max_atoms: int = MAX_GROUND_ATOMS
+    ) -> Evidence:
         """The same databases and world settings over ``signature``, with ``query`` added
-        to the query predicates (which are open world).
+        to the query predicates (which are open world); ``max_atoms`` as in
+        :meth:`from_databases`.
 
         >>> from mlncla.model.signature import Domain, PredicateDecl
         >>> sig = Signature((Domain("p", ("A",)),), (PredicateDecl("F", ("p",)),
@@ -317,6 +338,7 @@ class Evidence:
             query=wanted,
             open_world=self.open_world - wanted,
             closed_world=self.closed_world - wanted,
+            max_atoms=max_atoms,
         )
 
     def counts(self, predicate: str) -> dict[str, int]:
