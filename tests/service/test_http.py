@@ -9,7 +9,13 @@ from pathlib import Path
 import pytest
 
 from mlncla.cli import main
+from mlncla.grounding import GroundingOptions
 from mlncla.service import app as app_module
+from mlncla.service import compute as compute_module
+from mlncla.service import pool as pool_module
+from mlncla.service import worker as worker_module
+from mlncla.service.schemas import QueryRequest
+from mlncla.service.worker import QueryTask
 from mlncla.store import KnowledgeBase
 from mlncla.syntax import load_database
 from tests.service.conftest import Service
@@ -282,15 +288,39 @@ def test_an_internal_error_is_a_json_500(
     def broken(*args: object) -> None:
         raise RuntimeError("injected bug")
 
-    monkeypatch.setattr(app_module, "explain", broken)
-    response = service.client.post(
-        "/query", json={"evidence": ["IsA(Cup, Container)"], "explain": ["HasAffordance(Cup,Sit)"]}
-    )
+    monkeypatch.setattr(app_module, "format_formula", broken)  # used by the server itself
+    response = service.client.get("/knowledge")
     assert response.status_code == 500
     body = response.json()
     assert body["error"] == "InternalError"
     assert body["message"] == "internal error: RuntimeError: injected bug"
     assert "GET /history" in body["hint"]
+
+
+def test_a_bug_in_a_worker_is_a_json_500_with_its_traceback_logged(
+    service: Service, monkeypatch: pytest.MonkeyPatch, caplog: pytest.LogCaptureFixture
+) -> None:
+    def broken(*args: object) -> None:
+        raise RuntimeError("injected bug")
+
+    # A worker's reply to a bug, computed here (a worker is another process).
+    monkeypatch.setattr(compute_module, "explain", broken)
+    with KnowledgeBase.open(service.kb) as kb:
+        state = worker_module._State(kb)
+        request = QueryRequest(evidence=["IsA(Cup, Container)"], explain=["HasAffordance(Cup,Sit)"])
+        reply = worker_module.run_task(state, QueryTask(0, request, GroundingOptions()))
+    assert reply[:2] == ("internal", "RuntimeError: injected bug")
+    assert "Traceback" in reply[2] and "injected bug" in reply[2]
+
+    async def replying(*args: object, **kwargs: object) -> object:
+        raise pool_module.WorkerInternalError(reply[1])
+
+    monkeypatch.setattr(pool_module.WorkerPool, "run", replying)
+    response = service.client.post("/query", json={"evidence": ["IsA(Cup, Container)"]})
+    assert response.status_code == 500
+    body = response.json()
+    assert body["error"] == "InternalError"
+    assert body["message"] == "internal error: RuntimeError: injected bug"
 
 
 def test_the_same_question_asked_at_once_is_computed_once(service: Service, zhu2014: Path) -> None:

@@ -4,8 +4,10 @@ Needs the ``service`` extra (``pip install 'mlncla[service]'``); nothing else in
 imports this package.
 """
 
-from mlncla.service.app import RequestTooLargeError, ServiceOptions, create_app
+from mlncla.service.app import create_app
 from mlncla.service.inputs import ServiceInputError
+from mlncla.service.middleware import RequestTooLargeError
+from mlncla.service.options import ServiceOptions
 from mlncla.service.server import ServerThread, ServiceStartError, serve
 
 __all__ = [

@@ -1,48 +1,45 @@
 """The HTTP JSON service over one knowledge base (FastAPI; OpenAPI docs at ``/docs``).
 
-Writers (``POST /steps``, ``POST /undo``) go one at a time through a lock, and every step
-is a serialisable store transaction, so other processes may write the same file too.
-Readers answer from one consistent snapshot: the knowledge of the step that was last
-when the request started (a committed step never changes). Every
+Queries and learning steps are computed by worker processes (:mod:`mlncla.service.pool`),
+each within a time limit and cancelled when the client goes away; the event loop only
+routes, so ``/health`` answers at once whatever runs. Writers (``POST /steps``,
+``POST /undo``) go one at a time through a lock, and every step is a serialisable store
+transaction, so other processes may write the same file too. Readers answer from one
+consistent snapshot: the knowledge of the step that was last when the request started
+(a committed step never changes). Every
 :class:`~mlncla.errors.MlnclaError` becomes a JSON error body with the CLI's message and
 position (see :mod:`mlncla.service.errors`), and a failed request changes nothing.
 """
 
 from __future__ import annotations
 
+import asyncio
 import logging
-import threading
-import time
 from collections import OrderedDict
-from collections.abc import AsyncIterator, Awaitable, Callable, MutableMapping
+from collections.abc import AsyncIterator, Awaitable, Callable
 from contextlib import asynccontextmanager
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
-from fastapi import FastAPI, HTTPException, Query, Request
+from anyio import to_thread
+from fastapi import FastAPI, Query, Request
 from fastapi.exceptions import RequestValidationError
-from fastapi.responses import JSONResponse, PlainTextResponse
+from fastapi.middleware.cors import CORSMiddleware
+from fastapi.responses import JSONResponse, PlainTextResponse, Response
+from pydantic import BaseModel
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from mlncla.errors import MlnclaError
-from mlncla.inference import explain
-from mlncla.knowledge import CumulativeLearner, KnowledgeList
 from mlncla.knowledge.report import kept_counts
-from mlncla.options import Integer, validate
+from mlncla.service.calls import Call
 from mlncla.service.errors import error_body, status_of
-from mlncla.service.inputs import (
-    ServiceInputError,
-    ServiceNotFoundError,
-    evidence_text,
-    parse_evidence,
-    parse_formulas,
-)
+from mlncla.service.inputs import ServiceInputError, ServiceNotFoundError, evidence_text
+from mlncla.service.middleware import BodyLimit, Guard, RequestTooLargeError
+from mlncla.service.options import ServiceOptions
+from mlncla.service.pool import ClientGoneError, WorkerInternalError, WorkerPool, WorkerReplyError
 from mlncla.service.schemas import (
     CategoryInfo,
     ErrorBody,
-    ExplanationBody,
-    ExplanationTerm,
     Health,
     HistoryPage,
     KnowledgeSummary,
@@ -55,7 +52,8 @@ from mlncla.service.schemas import (
     UndoRequest,
     UndoResponse,
 )
-from mlncla.store import KnowledgeBase, StoreOptions, knowledge_to_json
+from mlncla.service.worker import LearnTask, QueryTask
+from mlncla.store import KnowledgeBase, knowledge_to_json
 from mlncla.syntax import format_mln
 from mlncla.syntax.printer import format_formula
 from mlncla.version import __version__
@@ -71,8 +69,10 @@ _ERRORS: dict[int | str, dict[str, Any]] = {
         (404, "no such step or category"),
         (409, "the step's base is no longer the last step"),
         (413, "the request body is too large"),
+        (401, "a bearer token is needed (or the one sent is wrong)"),
         (422, "the request body does not match the schema"),
         (503, "the knowledge base is locked or read-only"),
+        (504, "the request did not finish within its time limit (it was stopped)"),
     ]
 }
 
@@ -90,70 +90,6 @@ hint, file, line, column, and `text`, what the CLI prints) and changes nothing.
 """
 
 
-class RequestTooLargeError(MlnclaError, ValueError):
-    """A request body is larger than ``ServiceOptions.max_body_bytes``."""
-
-
-@dataclass(frozen=True, kw_only=True)
-class ServiceOptions:
-    """max_body_bytes: the largest request body accepted (413 above it); query_cache:
-    how many deterministic query answers are remembered (per step; 0 disables)."""
-
-    max_body_bytes: int = 8 * 2**20
-    query_cache: int = 256
-    query_threads: int = 1
-    store: StoreOptions = field(default_factory=StoreOptions)
-
-    def __post_init__(self) -> None:
-        validate(
-            self,
-            max_body_bytes=Integer(low=1),
-            query_cache=Integer(low=0),
-            query_threads=Integer(low=1),
-        )
-
-
-class _BodyLimit:
-    """ASGI middleware: refuse bodies above the limit, by header or while they stream in."""
-
-    def __init__(self, app: Any, limit: int) -> None:
-        self.app = app
-        self.limit = limit
-
-    async def __call__(
-        self,
-        scope: MutableMapping[str, Any],
-        receive: Callable[[], Awaitable[MutableMapping[str, Any]]],
-        send: Callable[[MutableMapping[str, Any]], Awaitable[None]],
-    ) -> None:
-        if scope["type"] != "http":
-            await self.app(scope, receive, send)
-            return
-        declared = dict(scope["headers"]).get(b"content-length")
-        received = 0
-
-        async def limited() -> MutableMapping[str, Any]:
-            nonlocal received
-            if declared is not None and declared.isdigit() and int(declared) > self.limit:
-                raise self._too_large(int(declared))
-            message = await receive()
-            if message["type"] == "http.request":
-                received += len(message.get("body", b""))
-                if received > self.limit:
-                    raise self._too_large(received)
-            return message
-
-        await self.app(scope, limited, send)
-
-    def _too_large(self, size: int) -> HTTPException:
-        error = RequestTooLargeError(
-            f"the request body has {size:,} bytes, more than the limit of {self.limit:,}",
-            hint="send the evidence in several smaller steps, or start the service with a "
-            "larger --max-body",
-        )
-        return HTTPException(413, detail=error_body(error))
-
-
 def create_app(path: str | Path, options: ServiceOptions | None = None) -> FastAPI:
     """The service over the knowledge base at ``path`` (opened now, closed at shutdown).
 
@@ -164,17 +100,18 @@ def create_app(path: str | Path, options: ServiceOptions | None = None) -> FastA
     """
     options = options or ServiceOptions()
     kb = KnowledgeBase.open(path, options=options.store)
-    writer = threading.Lock()
-    cache: OrderedDict[tuple[Any, ...], QueryResponse] = OrderedDict()
-    cache_lock = threading.Lock()
-    # Queries computed at once: more only share the interpreter lock, and slow down a
-    # learning step running beside them as much as each other.
-    computing = threading.Semaphore(options.query_threads)
+    pool = WorkerPool(kb.path, size=options.worker_count, store=options.store)
+    writer = asyncio.Lock()  # one step at a time from this server
+    answers = _Answers(options.query_cache)
 
     @asynccontextmanager
     async def lifespan(_: FastAPI) -> AsyncIterator[None]:
-        yield
-        kb.close()
+        await pool.start()  # before the first request: it does not wait for imports
+        try:
+            yield
+        finally:
+            await pool.close()
+            kb.close()
 
     app = FastAPI(
         title="mlncla knowledge base",
@@ -184,11 +121,29 @@ def create_app(path: str | Path, options: ServiceOptions | None = None) -> FastA
         lifespan=lifespan,
         responses=_ERRORS,
     )
-    app.add_middleware(_BodyLimit, limit=options.max_body_bytes)
+    # Outermost last: the Host and token checks come before CORS and before any body.
+    app.add_middleware(BodyLimit, limit=options.max_body_bytes)
+    if options.cors_origins:
+        app.add_middleware(
+            CORSMiddleware,
+            allow_origins=list(options.cors_origins),
+            allow_methods=["GET", "POST"],
+            allow_headers=["Authorization", "Content-Type"],
+        )
+    app.add_middleware(Guard, token=options.token, allowed_hosts=options.allowed_hosts)
 
     @app.exception_handler(MlnclaError)
     async def mlncla_error(_: Request, error: MlnclaError) -> JSONResponse:
         return JSONResponse(error_body(error), status_code=status_of(error))
+
+    @app.exception_handler(WorkerReplyError)
+    async def worker_error(_: Request, error: WorkerReplyError) -> JSONResponse:
+        return JSONResponse(error.body, status_code=error.status)
+
+    @app.exception_handler(ClientGoneError)
+    async def client_gone(request: Request, _: ClientGoneError) -> Response:
+        log.info("%s %s cancelled: the client went away", request.method, request.url.path)
+        return Response(status_code=499)  # no one reads it
 
     @app.exception_handler(StarletteHTTPException)
     async def http_error(_: Request, error: StarletteHTTPException) -> JSONResponse:
@@ -198,12 +153,17 @@ def create_app(path: str | Path, options: ServiceOptions | None = None) -> FastA
         body["error"] = "HTTPError"
         return JSONResponse(body, status_code=error.status_code, headers=error.headers)
 
+    @app.exception_handler(WorkerInternalError)
     @app.exception_handler(Exception)
     async def internal_error(_: Request, error: Exception) -> JSONResponse:
-        log.error("internal error", exc_info=error)
+        if isinstance(error, WorkerInternalError):
+            description = str(error)  # the worker's traceback is logged already
+        else:
+            log.error("internal error", exc_info=error)
+            description = f"{type(error).__name__}: {error}"
         body = error_body(
             MlnclaError(
-                f"internal error: {type(error).__name__}: {error}",
+                f"internal error: {description}",
                 hint="this is a bug in mlncla, not in the request; the server log has the "
                 "traceback (please report it). A step is stored whole or not at all: "
                 "GET /history shows whether it was",
@@ -224,87 +184,52 @@ def create_app(path: str | Path, options: ServiceOptions | None = None) -> FastA
         return JSONResponse(body, status_code=422)
 
     @app.get("/health")
-    def health() -> Health:
-        """Liveness, the version and the knowledge base's last step."""
+    async def health() -> Health:
+        """Liveness, the version and the knowledge base's last step (answered on the
+        event loop, at once, whatever the workers are computing)."""
         return Health(status="ok", version=__version__, knowledge_base=str(kb.path), step=kb.step)
 
-    @app.post("/steps", status_code=201)
-    def learn(request: LearnRequest, report: _Detail = "summary") -> dict[str, Any]:
+    @app.post("/steps", status_code=201, openapi_extra=_body(LearnRequest))
+    async def learn(http: Request, report: _Detail = "summary") -> dict[str, Any]:
         """One learning step (a transaction): new evidence, new formulas, or both. Returns
         the step's report, with the ``step`` it became and the ``base`` it was computed on;
-        ``report=full`` adds every formula's weights and counts before and after."""
-        if request.evidence is None and request.formulas is None:
-            raise ServiceInputError(
-                "a learning step needs evidence, formulas or both",
-                hint='send {"evidence": [...]} and/or {"formulas": "..."}',
-            )
-        signature = kb.knowledge().signature
-        inputs: dict[str, str] = {}
-        mln = None
-        if request.formulas is not None:
-            mln = parse_formulas(request.formulas, request.formulas_name, signature)
-            inputs[request.formulas_name] = request.formulas
-        databases = []
-        if request.evidence is not None:
-            databases.append(parse_evidence(request.evidence, request.evidence_name))
-            inputs[request.evidence_name] = evidence_text(request.evidence, request.evidence_name)
-        with writer:
-            data = kb.learn(mln, databases, inputs=inputs, base=request.base)
+        ``report=full`` adds every formula's weights and counts before and after. A step
+        that runs out of time (``timeout``) or whose client goes away is stopped and
+        stores nothing."""
+        async with Call(http, "learning step", pool, options) as call:
+            request = await call.decode(LearnRequest)
+            call.ask_for(request.timeout)
+            if request.evidence is None and request.formulas is None:
+                raise ServiceInputError(
+                    "a learning step needs evidence, formulas or both",
+                    hint='send {"evidence": [...]} and/or {"formulas": "..."}',
+                )
+            async with call.holding(writer):
+                data: dict[str, Any] = await call.run(LearnTask(request))
         return data if report == "full" else _summary(data)
 
-    learners: dict[int, CumulativeLearner] = {}  # per step: what it prepares is reused
-
-    def learner_at(step: int, knowledge: KnowledgeList) -> CumulativeLearner:
-        with cache_lock:
-            learner = learners.get(step)
-            if learner is None:
-                learner = learners[step] = CumulativeLearner(knowledge, kb.config)
-                while len(learners) > 2:
-                    del learners[min(learners)]
-        return learner
-
-    def cached(key: tuple[Any, ...]) -> QueryResponse | None:
-        with cache_lock:
-            hit = cache.get(key)
-            if hit is None:
-                return None
-            cache.move_to_end(key)
-        return hit.model_copy(update={"cached": True})
-
-    @app.post("/query")
-    def query(request: QueryRequest) -> QueryResponse:
+    @app.post("/query", openapi_extra=_body(QueryRequest))
+    async def query(http: Request) -> QueryResponse:
         """Marginals of the query predicates given the evidence (exact where possible),
-        with optional explanations (which ground formulas pull each atom up or down)."""
-        step, knowledge = kb.snapshot()
-        text = evidence_text(request.evidence, request.evidence_name)
-        key = (step, text, request.evidence_name, *_query_key(request))
-        hit = cached(key)
-        if hit is not None:
-            return hit
-        with computing:
-            hit = cached(key)  # computed by the query this one waited for
-            if hit is not None:
-                return hit
-            started = time.perf_counter()
-            database = parse_evidence(request.evidence, request.evidence_name)
-            learner = learner_at(step, knowledge)
-            seed = {} if request.seed is None else {"seed": request.seed}
-            result = learner.query([database], query=request.query, method=request.method, **seed)
-            explanations = [_explanation(result, atom) for atom in request.explain]
-            answer = QueryResponse(
-                step=step,
-                method=result.diagnostics.method,
-                exact=bool(result.exact.all()),
-                marginals=result.marginals(),
-                explanations=explanations,
-                wall_time=time.perf_counter() - started,
-            )
-            if options.query_cache and (answer.exact or request.seed is not None):
-                with cache_lock:  # before the next waiting query looks
-                    cache[key] = answer
-                    while len(cache) > options.query_cache:
-                        cache.popitem(last=False)
-        return answer
+        with optional explanations (which ground formulas pull each atom up or down).
+        A query that runs out of time (``timeout``) or whose client goes away is stopped."""
+        async with Call(http, "query", pool, options) as call:
+            request = await call.decode(QueryRequest)
+            call.ask_for(request.timeout)
+            step = kb.step
+            text = evidence_text(request.evidence, request.evidence_name)
+            key = (step, text, request.evidence_name, *_query_key(request))
+            task = QueryTask(step, request, options.grounding())
+            return await answers.answer(key, call, lambda: call.run(task))
+
+    @app.post("/undo", status_code=201, openapi_extra=_body(UndoRequest))
+    async def undo(http: Request) -> UndoResponse:
+        """Restore the state after step ``to``, as a new step (history is never rewritten)."""
+        async with Call(http, "undo", pool, options) as call:
+            request = await call.decode(UndoRequest)
+            async with call.holding(writer):
+                number = await to_thread.run_sync(lambda: kb.undo(request.to, base=request.base))
+        return UndoResponse(step=number, to=request.to)
 
     @app.get("/knowledge")
     def knowledge(step: int | None = Query(None, ge=0)) -> KnowledgeSummary:
@@ -382,13 +307,6 @@ def create_app(path: str | Path, options: ServiceOptions | None = None) -> FastA
             ],
         )
 
-    @app.post("/undo", status_code=201)
-    def undo(request: UndoRequest) -> UndoResponse:
-        """Restore the state after step ``to``, as a new step (history is never rewritten)."""
-        with writer:
-            number = kb.undo(request.to, base=request.base)
-        return UndoResponse(step=number, to=request.to)
-
     @app.get("/export", response_model=None)
     def export(
         format: Literal["mln", "json"] = "mln", step: int | None = Query(None, ge=0)
@@ -424,16 +342,48 @@ def _query_key(request: QueryRequest) -> tuple[Any, ...]:
     return (names, tuple(request.explain), request.method, request.seed)
 
 
-def _explanation(result: Any, atom: str) -> ExplanationBody:
-    found = explain(result, atom.replace(" ", ""))
-    return ExplanationBody(
-        atom=found.atom,
-        probability=found.probability,
-        log_odds=found.log_odds,
-        exact=found.exact,
-        terms=[
-            ExplanationTerm(text=t.text, weight=t.weight, contribution=t.contribution, hard=t.hard)
-            for t in found.terms
-        ],
-        text=found.format(),
-    )
+def _body(model: type[BaseModel]) -> dict[str, Any]:
+    """The OpenAPI request body of an endpoint that reads its body itself."""
+    schema = {"schema": model.model_json_schema(ref_template="#/components/schemas/{model}")}
+    return {"requestBody": {"required": True, "content": {"application/json": schema}}}
+
+
+class _Answers:
+    """Deterministic answers, per question (step, evidence, options): the same question
+    asked while it is being computed waits for that answer instead of computing it too."""
+
+    def __init__(self, size: int) -> None:
+        self.size = size
+        self._cache: OrderedDict[tuple[Any, ...], QueryResponse] = OrderedDict()
+        self._computing: dict[tuple[Any, ...], tuple[asyncio.Lock, list[None]]] = {}
+
+    def _hit(self, key: tuple[Any, ...]) -> QueryResponse | None:
+        hit = self._cache.get(key)
+        if hit is None:
+            return None
+        self._cache.move_to_end(key)
+        return hit.model_copy(update={"cached": True})
+
+    async def answer(
+        self, key: tuple[Any, ...], call: Call, compute: Callable[[], Awaitable[QueryResponse]]
+    ) -> QueryResponse:
+        hit = self._hit(key)
+        if hit is not None:
+            return hit
+        lock, users = self._computing.setdefault(key, (asyncio.Lock(), []))
+        users.append(None)
+        try:
+            async with call.holding(lock):
+                hit = self._hit(key)  # computed by the query this one waited for
+                if hit is not None:
+                    return hit
+                answer = await compute()
+                if self.size and (answer.exact or key[-1] is not None):  # key[-1]: the seed
+                    self._cache[key] = answer
+                    while len(self._cache) > self.size:
+                        self._cache.popitem(last=False)
+                return answer
+        finally:
+            users.pop()
+            if not users:
+                del self._computing[key]

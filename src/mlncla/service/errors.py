@@ -8,6 +8,7 @@ from __future__ import annotations
 from typing import Any
 
 from mlncla.errors import MlnclaError
+from mlncla.service.decode import RequestSchemaError
 from mlncla.service.inputs import ServiceNotFoundError
 from mlncla.store import (
     KnowledgeBaseBusyError,
@@ -17,7 +18,43 @@ from mlncla.store import (
     StepConflictError,
 )
 
-__all__ = ["error_body", "status_of"]
+__all__ = [
+    "AuthenticationError",
+    "HostNotAllowedError",
+    "TimeLimitError",
+    "WorkerCrashedError",
+    "error_body",
+    "status_of",
+]
+
+
+class TimeLimitError(MlnclaError, TimeoutError):
+    """A request ran out of time (HTTP 504); its worker was stopped, nothing was stored."""
+
+
+class WorkerCrashedError(MlnclaError, RuntimeError):
+    """A worker process ended while computing a request (HTTP 500: killed, out of memory)."""
+
+
+class AuthenticationError(MlnclaError, PermissionError):
+    """A request without the service's bearer token, or with another one (HTTP 401)."""
+
+
+class HostNotAllowedError(MlnclaError, PermissionError):
+    """A request whose ``Host`` is not one the service answers to (HTTP 400)."""
+
+
+_STATUS: list[tuple[type[MlnclaError], int]] = [
+    (StepConflictError, 409),
+    (KnowledgeBaseBusyError, 503),
+    (KnowledgeBaseReadOnlyError, 503),
+    (KnowledgeBaseFullError, 507),
+    (ServiceNotFoundError, 404),
+    (RequestSchemaError, 422),
+    (TimeLimitError, 504),
+    (WorkerCrashedError, 500),
+    (AuthenticationError, 401),
+]
 
 
 def status_of(error: MlnclaError) -> int:
@@ -26,15 +63,10 @@ def status_of(error: MlnclaError) -> int:
     >>> status_of(StepConflictError("overtaken")), status_of(MlnclaError("bad input"))
     (409, 400)
     """
-    if isinstance(error, StepConflictError):
-        return 409
-    if isinstance(error, KnowledgeBaseBusyError | KnowledgeBaseReadOnlyError):
-        return 503
-    if isinstance(error, KnowledgeBaseFullError):
-        return 507
+    for kind, status in _STATUS:
+        if isinstance(error, kind):
+            return status
     if isinstance(error, KnowledgeBaseError) and error.message.startswith("no step"):
-        return 404
-    if isinstance(error, ServiceNotFoundError):
         return 404
     return 400
 

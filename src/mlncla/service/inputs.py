@@ -10,6 +10,7 @@ file of that name. ``#include`` is refused: a client may not make the server rea
 from __future__ import annotations
 
 import functools
+import re
 
 from mlncla.errors import MlnclaError, SourceSpan
 from mlncla.model.evidence import Database
@@ -20,6 +21,7 @@ from mlncla.syntax import parse_database, parse_mln
 __all__ = [
     "ServiceInputError",
     "ServiceNotFoundError",
+    "check_text",
     "evidence_text",
     "parse_evidence",
     "parse_formulas",
@@ -34,6 +36,43 @@ class ServiceNotFoundError(MlnclaError, LookupError):
     """A request names something the knowledge base does not have (a category)."""
 
 
+_SURROGATE = re.compile("[\ud800-\udfff]")
+
+
+def check_text(text: str, name: str) -> str:
+    r"""``text``, if it is Unicode text: JSON may escape half of a UTF-16 pair
+    (``"\ud800"``), which no file can hold and no answer can be encoded with.
+
+    >>> check_text("IsA(Cup, Container)", "evidence.db")
+    'IsA(Cup, Container)'
+    >>> check_text("IsA(Cup, Container)\nIsA(\ud800, Cup)", "evidence.db")
+    Traceback (most recent call last):
+    ...
+    mlncla.service.inputs.ServiceInputError: evidence.db:2:5: a lone surrogate '\ud800' is not text
+        IsA(\ud800, Cup)
+            ^~~~~~
+    hint: send the character itself (JSON escapes of characters above U+FFFF come in pairs)
+    """
+    found = _SURROGATE.search(text)
+    if found is None:
+        return text
+    start = text.rfind("\n", 0, found.start()) + 1
+    end = text.find("\n", found.start())
+    line = text[start : len(text) if end < 0 else end]
+    column = found.start() - start + 1
+    raise ServiceInputError(
+        f"a lone surrogate {found.group()!r} is not text",
+        span=SourceSpan(
+            name,
+            text.count("\n", 0, start) + 1,
+            column,
+            column + len("\\ud800"),  # the width of the escape the excerpt shows
+            line_text=line.encode("utf-8", "backslashreplace").decode("utf-8"),
+        ),
+        hint="send the character itself (JSON escapes of characters above U+FFFF come in pairs)",
+    )
+
+
 def evidence_text(evidence: str | list[str], name: str) -> str:
     """The ``.db`` text of a request's evidence (a list holds one atom per item).
 
@@ -41,7 +80,7 @@ def evidence_text(evidence: str | list[str], name: str) -> str:
     'IsA(Cup, Container)\\n!HasAffordance(Cup, Sit)\\n'
     """
     if isinstance(evidence, str):
-        return evidence
+        return check_text(evidence, name)
     for position, atom in enumerate(evidence):
         if "\n" in atom or "\r" in atom:
             raise ServiceInputError(
@@ -49,7 +88,7 @@ def evidence_text(evidence: str | list[str], name: str) -> str:
                 span=SourceSpan(name, position + 1, 1),
                 hint="send one atom per list item, or the whole database as one string",
             )
-    return "".join(atom + "\n" for atom in evidence)
+    return check_text("".join(atom + "\n" for atom in evidence), name)
 
 
 def parse_evidence(evidence: str | list[str], name: str) -> Database:
@@ -83,6 +122,7 @@ def parse_formulas(text: str, name: str, signature: Signature) -> MLN:
     MlnSyntaxError, SemanticError, ServiceInputError
         With ``name:line:col``.
     """
+    check_text(text, name)
     for number, line in enumerate(text.splitlines(), start=1):
         found = line.find("#include")  # anywhere, even where the grammar would not take it
         if found >= 0:

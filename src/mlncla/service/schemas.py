@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field
 
 __all__ = [
     "CategoryInfo",
@@ -23,7 +23,32 @@ __all__ = [
     "UndoResponse",
 ]
 
+MAX_INTEGER = 2**63 - 1  # SQLite's largest integer: step numbers are stored as such
+MAX_SEED = 2**64 - 1
+
+
+def _text(value: str) -> str:
+    # Half of a UTF-16 pair, sent as a JSON escape, is no text: no answer could hold it.
+    if any("\ud800" <= c <= "\udfff" for c in value):
+        raise ValueError(
+            f"{value.encode('utf-8', 'backslashreplace').decode()!r} holds a lone "
+            "surrogate, which is not text"
+        )
+    return value
+
+
+Name = Annotated[str, AfterValidator(_text)]
+# Long texts (evidence, formulas) are checked where they are read, with line and column.
 Evidence = str | list[str]
+Step = Annotated[int, Field(ge=0, le=MAX_INTEGER)]
+Timeout = Annotated[
+    float | None,
+    Field(
+        gt=0,
+        description="seconds this request may take, waiting for a worker included "
+        "(default: the server's; at most the server's maximum)",
+    ),
+]
 
 
 class _Request(BaseModel):
@@ -38,15 +63,15 @@ class LearnRequest(_Request):
         description="Alchemy .db text, or a list of ground atoms (item i is line i+1)",
         examples=[["IsA(Mug, Container)", "HasAffordance(Mug, Grasp)"]],
     )
-    evidence_name: str = Field("evidence.db", description="file name shown in error positions")
+    evidence_name: Name = Field("evidence.db", description="file name shown in error positions")
     formulas: str | None = Field(None, description="Alchemy .mln text: declarations, formulas")
-    formulas_name: str = Field("formulas.mln", description="file name shown in error positions")
-    base: int | None = Field(
+    formulas_name: Name = Field("formulas.mln", description="file name shown in error positions")
+    base: Step | None = Field(
         None,
-        ge=0,
         description="compute on this step and fail with 409 if it is no longer the last "
         "(default: the last step, recomputed if another writer gets there first)",
     )
+    timeout: Timeout = None
 
 
 class QueryRequest(_Request):
@@ -55,11 +80,12 @@ class QueryRequest(_Request):
     evidence: Evidence = Field(
         description="Alchemy .db text, or a list of ground atoms (item i is line i+1)"
     )
-    evidence_name: str = Field("evidence.db", description="file name shown in error positions")
-    query: list[str] | None = Field(None, description="query predicates (default: the KB's)")
-    explain: list[str] = Field(default_factory=list, description="atoms to explain")
+    evidence_name: Name = Field("evidence.db", description="file name shown in error positions")
+    query: list[Name] | None = Field(None, description="query predicates (default: the KB's)")
+    explain: list[Name] = Field(default_factory=list, description="atoms to explain")
     method: Literal["auto", "exact", "mcsat", "gibbs", "map"] = "auto"
-    seed: int | None = Field(None, description="for the sampling methods")
+    seed: int | None = Field(None, ge=0, le=MAX_SEED, description="for the sampling methods")
+    timeout: Timeout = None
 
 
 class ExplanationTerm(BaseModel):
@@ -91,8 +117,8 @@ class QueryResponse(BaseModel):
 
 
 class UndoRequest(_Request):
-    to: int = Field(ge=0, description="restore the state after this step")
-    base: int | None = Field(None, ge=0, description="fail with 409 unless this is the last step")
+    to: Step = Field(description="restore the state after this step")
+    base: Step | None = Field(None, description="fail with 409 unless this is the last step")
 
 
 class UndoResponse(BaseModel):

@@ -3,25 +3,99 @@
 
 from __future__ import annotations
 
+import ipaddress
 import socket
+import ssl
 import threading
 import time
 from collections.abc import Callable
+from dataclasses import dataclass, replace
 from pathlib import Path
 from types import TracebackType
+from typing import Any
 
 import uvicorn
 
 from mlncla.errors import MlnclaError
 from mlncla.service.app import ServiceOptions, create_app
 
-__all__ = ["ServerThread", "ServiceStartError", "serve"]
+__all__ = ["TLS", "ServerThread", "ServiceStartError", "check_exposure", "is_loopback", "serve"]
 
 LOOPBACK = "127.0.0.1"
 
 
 class ServiceStartError(MlnclaError, OSError):
     """The service cannot listen on the address (in use, not allowed) or did not start."""
+
+
+@dataclass(frozen=True)
+class TLS:
+    """A certificate chain and its private key (PEM files), for HTTPS."""
+
+    certfile: Path
+    keyfile: Path | None = None  # None: the key is in the certificate file
+
+    def check(self) -> None:
+        """Load the pair once, so that a bad file is an error before the server starts.
+
+        Raises
+        ------
+        ServiceStartError
+            A file is missing or unreadable, or the key does not match the certificate.
+        """
+        context = ssl.create_default_context(ssl.Purpose.CLIENT_AUTH)
+        try:
+            context.load_cert_chain(self.certfile, self.keyfile)
+        except (OSError, ssl.SSLError) as error:
+            files = str(self.certfile) + ("" if self.keyfile is None else f" and {self.keyfile}")
+            raise ServiceStartError(
+                f"cannot use {files} for TLS: {getattr(error, 'strerror', None) or error}",
+                hint="give a PEM certificate (--ssl-certfile) and its private key (--ssl-keyfile)",
+            ) from None
+
+    def config(self) -> dict[str, Any]:
+        return {
+            "ssl_certfile": str(self.certfile),
+            "ssl_keyfile": self.keyfile and str(self.keyfile),
+        }
+
+
+def is_loopback(host: str) -> bool:
+    """Whether ``host`` is a loopback name or address.
+
+    >>> is_loopback("localhost"), is_loopback("::1"), is_loopback("0.0.0.0")
+    (True, True, False)
+    """
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
+
+
+def check_exposure(host: str, options: ServiceOptions) -> ServiceOptions:
+    """The options for serving on ``host``: on a non-loopback address, a token is
+    required, and the address itself (unless a wildcard) joins the allowed Host names.
+
+    Raises
+    ------
+    ServiceStartError
+        A non-loopback ``host`` without a token.
+    """
+    if is_loopback(host):
+        return options
+    if options.token is None:
+        raise ServiceStartError(
+            f"refusing to serve on {host} without a token: anyone who can reach this "
+            "address could read and change the knowledge base",
+            hint="give a token with --token-file FILE or the MLNCLA_TOKEN environment "
+            "variable (clients send 'Authorization: Bearer <token>'), or serve on 127.0.0.1",
+        )
+    wildcard = host in ("", "0.0.0.0", "::")
+    if wildcard or host in options.allowed_hosts:
+        return options
+    return replace(options, allowed_hosts=(*options.allowed_hosts, host))
 
 
 def _listen(host: str, port: int) -> socket.socket:
@@ -42,10 +116,22 @@ def _listen(host: str, port: int) -> socket.socket:
     return sock
 
 
-def _url(sock: socket.socket) -> str:
+def _url(sock: socket.socket, tls: TLS | None = None) -> str:
     host, port = sock.getsockname()[:2]
     shown = f"[{host}]" if ":" in host else host
-    return f"http://{shown}:{port}"
+    return f"{'http' if tls is None else 'https'}://{shown}:{port}"
+
+
+def _config(app: Any, options: ServiceOptions, tls: TLS | None, log_level: str) -> uvicorn.Config:
+    return uvicorn.Config(
+        app,
+        log_level=log_level,
+        lifespan="on",
+        # A stop waits this long for requests in flight, then cancels them (their
+        # workers are killed): a heavy query does not keep the server alive.
+        timeout_graceful_shutdown=int(options.shutdown_timeout + 0.999),
+        **({} if tls is None else tls.config()),
+    )
 
 
 def serve(
@@ -54,25 +140,30 @@ def serve(
     host: str = LOOPBACK,
     port: int = 8000,
     options: ServiceOptions | None = None,
+    tls: TLS | None = None,
     log_level: str = "info",
     on_listen: Callable[[str], None] | None = None,
 ) -> None:
     """Serve the knowledge base at ``path`` until interrupted (Ctrl-C, SIGTERM);
     ``on_listen`` is called with the service's URL once the socket is bound (``port=0``
-    binds a free port).
+    binds a free port). ``tls``: serve HTTPS.
 
     Raises
     ------
     KnowledgeBaseError
         No knowledge base at ``path``.
     ServiceStartError
-        The address cannot be used.
+        The address cannot be used, a non-loopback address without a token, or bad TLS
+        files.
     """
+    options = check_exposure(host, options or ServiceOptions())
+    if tls is not None:
+        tls.check()
     app = create_app(path, options)
     sock = _listen(host, port)
     if on_listen is not None:
-        on_listen(_url(sock))
-    server = uvicorn.Server(uvicorn.Config(app, log_level=log_level, lifespan="on"))
+        on_listen(_url(sock, tls))
+    server = uvicorn.Server(_config(app, options, tls, log_level))
     try:
         server.run(sockets=[sock])
     finally:
@@ -100,9 +191,14 @@ class ServerThread:
         host: str = LOOPBACK,
         port: int = 0,
         options: ServiceOptions | None = None,
-        startup_timeout: float = 20.0,
+        tls: TLS | None = None,
+        startup_timeout: float = 60.0,
     ) -> None:
-        self._app = create_app(path, options)
+        self._options = check_exposure(host, options or ServiceOptions())
+        if tls is not None:
+            tls.check()
+        self._tls = tls
+        self._app = create_app(path, self._options)
         self._host = host
         self._port = port
         self._timeout = startup_timeout
@@ -113,8 +209,7 @@ class ServerThread:
 
     def __enter__(self) -> ServerThread:
         self._socket = _listen(self._host, self._port)
-        config = uvicorn.Config(self._app, log_level="warning", lifespan="on")
-        self._server = uvicorn.Server(config)
+        self._server = uvicorn.Server(_config(self._app, self._options, self._tls, "warning"))
         self._thread = threading.Thread(
             target=self._server.run, kwargs={"sockets": [self._socket]}, daemon=True
         )
@@ -124,11 +219,12 @@ class ServerThread:
             if not self._thread.is_alive() or time.monotonic() > deadline:
                 self.__exit__(None, None, None)
                 raise ServiceStartError(
-                    f"the service on {_url(self._socket)} did not start within {self._timeout:g} s",
+                    f"the service on {_url(self._socket, self._tls)} did not start within "
+                    f"{self._timeout:g} s",
                     hint="see the log above for the reason",
                 )
             time.sleep(0.01)
-        self.url = _url(self._socket)
+        self.url = _url(self._socket, self._tls)
         return self
 
     def __exit__(

@@ -1,0 +1,134 @@
+"""Request bodies (bytes) -> validated request models, in time linear in the body's size
+and with a bounded number of errors.
+
+pydantic reports every wrong item of a list: a 4 MiB body ``{"evidence": [1, 1, ...]}``
+makes two million errors and took seconds to refuse. Here the body is parsed with
+:func:`json.loads`, then a cheap look at its shape (unknown fields, list items that are
+not strings) stops at the first ``max_errors`` problems; only a body of the right shape
+reaches pydantic, which then validates it in one quick pass.
+"""
+
+from __future__ import annotations
+
+import json
+import types
+import typing
+from typing import Any, TypeVar
+
+from pydantic import BaseModel, ValidationError
+
+from mlncla.service.inputs import ServiceInputError
+
+__all__ = ["MAX_ERRORS", "RequestSchemaError", "decode_body"]
+
+MAX_ERRORS = 5  # problems reported per request
+
+Model = TypeVar("Model", bound=BaseModel)
+
+
+class RequestSchemaError(ServiceInputError):
+    """A request body that is not JSON or does not match its schema (HTTP 422)."""
+
+
+def decode_body(model: type[Model], body: bytes, max_errors: int = MAX_ERRORS) -> Model:
+    """The request ``model`` a JSON body holds.
+
+    Raises
+    ------
+    RequestSchemaError
+        The body is not JSON, or does not match the schema (at most ``max_errors``
+        problems are listed, each as ``body.<field>[.<item>]: <what is wrong>``).
+
+    Examples
+    --------
+    >>> from mlncla.service.schemas import QueryRequest
+    >>> decode_body(QueryRequest, b'{"evidence": ["IsA(Cup, Container)"]}').evidence
+    ['IsA(Cup, Container)']
+    >>> decode_body(QueryRequest, b'{"evidence": [1, "IsA(Cup, Container)", 2]}')
+    Traceback (most recent call last):
+    ...
+    mlncla.service.decode.RequestSchemaError: the request does not match the schema: body.evidence.0: Input should be a valid string; body.evidence.2: Input should be a valid string
+    hint: see the request schemas at /docs
+    """  # noqa: E501
+    try:
+        data = json.loads(body) if body.strip() else None
+    except RecursionError:
+        raise _schema_error(["body: nested too deeply"], max_errors) from None
+    except ValueError as error:  # JSONDecodeError, UnicodeDecodeError, too many digits
+        raise _schema_error([f"body: not valid JSON: {error}"], max_errors) from None
+    if not isinstance(data, dict):
+        problem = f"body: Input should be a JSON object, got {_kind(data)}"
+        raise _schema_error([problem], max_errors)
+    problems = _shape_problems(model, data, max_errors)
+    if problems:
+        raise _schema_error(problems, max_errors)
+    try:
+        return model.model_validate(data)
+    except ValidationError as error:
+        raise _schema_error(
+            [
+                f"body.{'.'.join(str(p) for p in e['loc'])}: {e['msg']}"
+                for e in error.errors(include_url=False)[:max_errors]
+            ],
+            max_errors,
+            more=error.error_count() > max_errors,
+        ) from None
+
+
+def _shape_problems(model: type[BaseModel], data: dict[str, Any], limit: int) -> list[str]:
+    """Unknown fields and non-string items of string lists, the first ``limit`` of them."""
+    problems = []
+    for key in data:
+        if key not in model.model_fields:
+            problems.append(f"body.{key}: Extra inputs are not permitted")
+            if len(problems) > limit:  # one more than shown: "and more"
+                return problems
+    for name in _string_lists(model):
+        value = data.get(name)
+        if not isinstance(value, list):
+            continue
+        for position, item in enumerate(value):
+            if len(problems) > limit:
+                return problems
+            if type(item) is not str:
+                problems.append(f"body.{name}.{position}: Input should be a valid string")
+    return problems
+
+
+def _string_lists(model: type[BaseModel]) -> list[str]:
+    """The fields whose type allows a list of strings (possibly in a union)."""
+    found = []
+    for name, info in model.model_fields.items():
+        annotation = info.annotation
+        options = (
+            typing.get_args(annotation)
+            if typing.get_origin(annotation) in (typing.Union, types.UnionType)
+            else (annotation,)
+        )
+        if any(_is_string_list(option) for option in options):
+            found.append(name)
+    return found
+
+
+def _is_string_list(annotation: Any) -> bool:
+    if typing.get_origin(annotation) is not list:
+        return False
+    (item,) = typing.get_args(annotation)
+    if typing.get_origin(item) is typing.Annotated:
+        item = typing.get_args(item)[0]
+    return item is str
+
+
+def _kind(value: Any) -> str:
+    return {dict: "an object", list: "an array", str: "a string", type(None): "nothing"}.get(
+        type(value), "a number" if isinstance(value, int | float) else type(value).__name__
+    )
+
+
+def _schema_error(problems: list[str], limit: int, *, more: bool = False) -> RequestSchemaError:
+    text = "; ".join(problems[:limit])
+    if more or len(problems) > limit:
+        text += "; and more (only the first are listed)"
+    return RequestSchemaError(
+        "the request does not match the schema: " + text, hint="see the request schemas at /docs"
+    )
