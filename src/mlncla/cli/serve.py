@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import ipaddress
+import os
 import signal
 import sys
 from pathlib import Path
@@ -13,6 +13,7 @@ from typing import Any
 
 from mlncla.cli.commands import HELP
 from mlncla.cli.extras import require
+from mlncla.errors import MlnclaError
 
 __all__ = ["register"]
 
@@ -23,7 +24,8 @@ def register(commands: Any) -> None:
         help=HELP["serve"],
         description="An HTTP JSON API over one knowledge base: learn a step, query, "
         "knowledge, history, undo, export, health. Writers go one at a time, readers see a "
-        "consistent snapshot. Binds to loopback unless --host says otherwise.",
+        "consistent snapshot. Binds to loopback unless --host says otherwise (then a token "
+        "is required). Queries and steps run in worker processes, each within a time limit.",
     )
     serve.add_argument("kb", type=Path, metavar="KB")
     serve.add_argument("--host", default="127.0.0.1", help="address to bind (default loopback)")
@@ -50,6 +52,67 @@ def register(commands: Any) -> None:
         help="remember N exact answers per step (the same question is computed once; 0: off)",
     )
     serve.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        metavar="N",
+        help="worker processes computing queries and steps (default: one per core)",
+    )
+    serve.add_argument(
+        "--query-timeout",
+        type=float,
+        default=30.0,
+        metavar="SECONDS",
+        help="time limit of a query (default 30; a request may ask for its own 'timeout')",
+    )
+    serve.add_argument(
+        "--step-timeout",
+        type=float,
+        default=300.0,
+        metavar="SECONDS",
+        help="time limit of a learning step (default 300)",
+    )
+    serve.add_argument(
+        "--max-timeout",
+        type=float,
+        default=3600.0,
+        metavar="SECONDS",
+        help="the largest 'timeout' a request may ask for (default 3600)",
+    )
+    serve.add_argument(
+        "--max-ground-literals",
+        type=int,
+        default=None,
+        metavar="N",
+        help="grounding budget of one query (default as 'mlncla infer')",
+    )
+    serve.add_argument(
+        "--token-file",
+        type=Path,
+        metavar="FILE",
+        help="require 'Authorization: Bearer <token>' on every request, the token being "
+        "this file's content (default: the MLNCLA_TOKEN environment variable, if set)",
+    )
+    serve.add_argument(
+        "--allowed-host",
+        action="append",
+        default=[],
+        metavar="NAME",
+        help="a Host name to answer to besides localhost, 127.0.0.1 and [::1] (repeatable)",
+    )
+    serve.add_argument(
+        "--cors-origin",
+        action="append",
+        default=[],
+        metavar="ORIGIN",
+        help="an origin browsers may call the service from, e.g. https://robot.example "
+        "(repeatable; default: none)",
+    )
+    serve.add_argument("--ssl-certfile", type=Path, metavar="FILE", help="serve HTTPS")
+    serve.add_argument(
+        "--ssl-keyfile", type=Path, metavar="FILE", help="the certificate's private key"
+    )
+    serve.add_argument(
         "--log-level", default="info", choices=("critical", "error", "warning", "info", "debug")
     )
     serve.set_defaults(run=_serve)
@@ -58,19 +121,32 @@ def register(commands: Any) -> None:
 def _serve(args: argparse.Namespace) -> int:
     require("fastapi", "uvicorn", "pydantic", extra="serve", command="mlncla serve")
     from mlncla.service import ServiceOptions, serve
+    from mlncla.service.server import TLS
     from mlncla.store import StoreOptions
 
+    limits = (
+        {}
+        if args.max_ground_literals is None
+        else {"max_ground_literals": args.max_ground_literals}
+    )
     options = ServiceOptions(
         max_body_bytes=args.max_body,
         query_cache=args.query_cache,
+        workers=args.workers,
+        query_timeout=args.query_timeout,
+        step_timeout=args.step_timeout,
+        max_timeout=args.max_timeout,
+        token=_token(args.token_file),
+        allowed_hosts=tuple(args.allowed_host),
+        cors_origins=tuple(args.cors_origin),
         store=StoreOptions(retries=args.retries),
+        **limits,
     )
-    if not _is_loopback(args.host):
-        print(
-            f"warning: serving {args.kb} on {args.host}: anyone who can reach this address can "
-            "change the knowledge base (there is no authentication)",
-            file=sys.stderr,
-        )
+    tls = None
+    if args.ssl_certfile is not None:
+        tls = TLS(args.ssl_certfile, args.ssl_keyfile)
+    elif args.ssl_keyfile is not None:
+        raise MlnclaError("--ssl-keyfile needs --ssl-certfile", hint="give both, or neither")
 
     def listening(url: str) -> None:
         print(f"serving {args.kb} on {url} (API docs at {url}/docs)", file=sys.stderr, flush=True)
@@ -85,6 +161,7 @@ def _serve(args: argparse.Namespace) -> int:
                 host=args.host,
                 port=args.port,
                 options=options,
+                tls=tls,
                 log_level=args.log_level,
                 on_listen=listening,
             )
@@ -98,10 +175,15 @@ def _interrupt(number: int, frame: object) -> None:
     raise KeyboardInterrupt
 
 
-def _is_loopback(host: str) -> bool:
-    if host == "localhost":
-        return True
+def _token(path: Path | None) -> str | None:
+    """The token from ``path`` (surrounding whitespace removed), else ``MLNCLA_TOKEN``."""
+    if path is None:
+        return os.environ.get("MLNCLA_TOKEN") or None
     try:
-        return ipaddress.ip_address(host).is_loopback
-    except ValueError:
-        return False
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as error:
+        raise MlnclaError(
+            f"cannot read the token file {path}: {getattr(error, 'strerror', None) or error}",
+            hint="give a readable file holding the token (--token-file FILE)",
+        ) from None
+    return text.strip()

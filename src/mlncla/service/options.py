@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from mlncla.grounding import GroundingOptions
-from mlncla.options import Each, Integer, Real, Rule, validate
+from mlncla.options import Each, Integer, OptionError, Real, Rule, validate
 from mlncla.store import StoreOptions
 
 __all__ = ["MIN_TOKEN_LENGTH", "ServiceOptions", "default_workers"]
@@ -111,11 +111,16 @@ class ServiceOptions:
             step_timeout=Real(low=0, open_low=True),
             max_timeout=Real(low=0, open_low=True),
             max_ground_literals=Integer(low=1),
-            token=_Token(),
             allowed_hosts=Each(_Name()),
             cors_origins=Each(_Name()),
             shutdown_timeout=Real(low=0),
         )
+        rule = _Token()
+        if not rule.allows(self.token):  # validate() would show the value: a secret
+            raise OptionError(
+                f"ServiceOptions.token must be {rule.describe()} (the value given is not shown)",
+                hint=rule.hint(self.token),
+            )
 
     @property
     def worker_count(self) -> int:
