@@ -100,7 +100,7 @@ def test_a_query_past_its_time_limit_is_stopped_and_starves_no_one(
 
     assert max(latencies) <= baseline + 1.0, (baseline, latencies)
     assert refused.status_code == 422 and wrong_typed <= 1.0, (refused.text[:200], wrong_typed)
-    assert refused.json()["message"].endswith("and more (only the first are listed)")
+    assert "body: more numbers than the request has fields" in refused.json()["message"]
     assert probe.statuses == {200} and len(probe.latencies) >= 20
     assert probe.p99() <= 0.1, sorted(probe.latencies)[-5:]
     (response,) = heavy

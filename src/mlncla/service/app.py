@@ -38,6 +38,7 @@ from mlncla.service.middleware import BodyLimit, Guard, RequestTooLargeError
 from mlncla.service.options import ServiceOptions
 from mlncla.service.pool import ClientGoneError, WorkerInternalError, WorkerPool, WorkerReplyError
 from mlncla.service.schemas import (
+    MAX_INTEGER,
     CategoryInfo,
     ErrorBody,
     Health,
@@ -232,7 +233,7 @@ def create_app(path: str | Path, options: ServiceOptions | None = None) -> FastA
         return UndoResponse(step=number, to=request.to)
 
     @app.get("/knowledge")
-    def knowledge(step: int | None = Query(None, ge=0)) -> KnowledgeSummary:
+    def knowledge(step: int | None = Query(None, ge=0, le=MAX_INTEGER)) -> KnowledgeSummary:
         """Predicates, domains and categories (their templates and triplet counts)."""
         number, current = kb.snapshot(step)
         return KnowledgeSummary(
@@ -256,8 +257,8 @@ def create_app(path: str | Path, options: ServiceOptions | None = None) -> FastA
     @app.get("/knowledge/categories/{index}/triplets")
     def triplets(
         index: int,
-        step: int | None = Query(None, ge=0),
-        offset: int = Query(0, ge=0),
+        step: int | None = Query(None, ge=0, le=MAX_INTEGER),
+        offset: int = Query(0, ge=0, le=MAX_INTEGER),
         limit: int = Query(100, ge=1, le=10_000),
     ) -> TripletPage:
         """One category's triplets (formula, weight w, evidence count z), a page at a time."""
@@ -286,7 +287,7 @@ def create_app(path: str | Path, options: ServiceOptions | None = None) -> FastA
 
     @app.get("/history")
     def history(
-        offset: int = Query(0, ge=0),
+        offset: int = Query(0, ge=0, le=MAX_INTEGER),
         limit: int = Query(100, ge=1, le=10_000),
         report: _Detail = "summary",
     ) -> HistoryPage:
@@ -309,7 +310,7 @@ def create_app(path: str | Path, options: ServiceOptions | None = None) -> FastA
 
     @app.get("/export", response_model=None)
     def export(
-        format: Literal["mln", "json"] = "mln", step: int | None = Query(None, ge=0)
+        format: Literal["mln", "json"] = "mln", step: int | None = Query(None, ge=0, le=MAX_INTEGER)
     ) -> PlainTextResponse | dict[str, Any]:
         """The knowledge as an expanded ``.mln`` (as ``mlncla kb export``) or as JSON."""
         _, current = kb.snapshot(step)

@@ -6,11 +6,16 @@ makes two million errors and took seconds to refuse. Here the body is parsed wit
 :func:`json.loads`, then a cheap look at its shape (unknown fields, list items that are
 not strings) stops at the first ``max_errors`` problems; only a body of the right shape
 reaches pydantic, which then validates it in one quick pass.
+
+Parsing itself is bounded too: no request holds more numbers than it has fields, nor
+more than a few lists and objects, so a body of millions of tiny numbers, lists or
+objects (building them took up to 2 s for 4 MiB) is refused as soon as that is clear.
 """
 
 from __future__ import annotations
 
 import json
+import re
 import types
 import typing
 from typing import Any, TypeVar
@@ -22,6 +27,10 @@ from mlncla.service.inputs import ServiceInputError
 __all__ = ["MAX_ERRORS", "RequestSchemaError", "decode_body"]
 
 MAX_ERRORS = 5  # problems reported per request
+MAX_CONTAINERS = 64  # lists and objects in one request body (a request has a few)
+
+# A JSON string, or a bracket outside strings.
+_TOKEN = re.compile(rb'"(?:[^"\\]|\\.)*"|[\[{]')
 
 Model = TypeVar("Model", bound=BaseModel)
 
@@ -50,8 +59,22 @@ def decode_body(model: type[Model], body: bytes, max_errors: int = MAX_ERRORS) -
     mlncla.service.decode.RequestSchemaError: the request does not match the schema: body.evidence.0: Input should be a valid string; body.evidence.2: Input should be a valid string
     hint: see the request schemas at /docs
     """  # noqa: E501
+    numbers = [0]
+
+    def number(text: str) -> float:
+        numbers[0] += 1
+        if numbers[0] > len(model.model_fields):
+            raise _TooManyError("numbers than the request has fields")
+        return float(text) if any(c in text for c in ".eE") else int(text)
+
     try:
-        data = json.loads(body) if body.strip() else None
+        _count_containers(body)
+        data = json.loads(body, parse_int=number, parse_float=number) if body.strip() else None
+    except _TooManyError as error:
+        raise _schema_error(
+            [f"body: more {error} (lists hold strings: one atom, name or formula per item)"],
+            max_errors,
+        ) from None
     except RecursionError:
         raise _schema_error(["body: nested too deeply"], max_errors) from None
     except ValueError as error:  # JSONDecodeError, UnicodeDecodeError, too many digits
@@ -73,6 +96,22 @@ def decode_body(model: type[Model], body: bytes, max_errors: int = MAX_ERRORS) -
             max_errors,
             more=error.error_count() > max_errors,
         ) from None
+
+
+class _TooManyError(Exception):
+    pass
+
+
+def _count_containers(body: bytes) -> None:
+    """Raise :class:`_TooManyError` if the body has more lists and objects than a request."""
+    if body.count(b"[") + body.count(b"{") <= MAX_CONTAINERS:
+        return  # the brackets in strings included: no need to look closer
+    found = 0
+    for match in _TOKEN.finditer(body):
+        if match.end() - match.start() == 1:  # a bracket, not a string
+            found += 1
+            if found > MAX_CONTAINERS:
+                raise _TooManyError(f"than {MAX_CONTAINERS} lists and objects")
 
 
 def _shape_problems(model: type[BaseModel], data: dict[str, Any], limit: int) -> list[str]:
