@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import contextlib
 import signal
 import socket
 import subprocess
 import sys
+import threading
+import time
 from pathlib import Path
 
 import httpx
@@ -49,6 +52,65 @@ def test_serve_listens_on_loopback_and_stops_cleanly(kb_file: Path, stop: signal
             process.wait()
         if process.stderr is not None:
             process.stderr.close()
+
+
+def _descendants(pid: int) -> set[int]:
+    parents = {}
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        parents[int(stat.parent.name)] = int(fields[1])
+    found, frontier = set(), {pid}
+    while frontier:
+        frontier = {child for child, parent in parents.items() if parent in frontier}
+        found |= frontier
+    return found
+
+
+def _running(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs /proc")
+def test_sigterm_stops_a_server_computing_a_heavy_query(kb_file: Path) -> None:
+    command = [sys.executable, "-m", "mlncla", "serve", str(kb_file), "--port", "0"]
+    command += ["--log-level=critical", "--workers", "1", "--shutdown-timeout", "1"]
+    process = subprocess.Popen(command, stderr=subprocess.PIPE, text=True)
+    try:
+        assert process.stderr is not None
+        url = process.stderr.readline().split(" on ", 1)[1].split(" ", 1)[0]
+        assert httpx.get(url + "/health", timeout=60).status_code == 200  # workers started
+        workers = _descendants(process.pid)
+        assert workers, "no worker processes"
+        heavy = {"evidence": [f"HasSize(Crate{i}, D2)" for i in range(60)], "timeout": 60}
+        asked = threading.Thread(target=_ask, args=(url, heavy), daemon=True)
+        asked.start()
+        time.sleep(0.5)  # computing
+        started = time.monotonic()
+        process.send_signal(signal.SIGTERM)
+        assert process.wait(timeout=30) == 0
+        assert time.monotonic() - started < 4
+        deadline = time.monotonic() + 2
+        while any(_running(pid) for pid in workers) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert not [pid for pid in workers if _running(pid)]
+    finally:
+        if process.poll() is None:
+            process.kill()
+            process.wait()
+        if process.stderr is not None:
+            process.stderr.close()
+
+
+def _ask(url: str, body: dict[str, object]) -> None:
+    with contextlib.suppress(httpx.HTTPError):
+        httpx.post(url + "/query", json=body, timeout=60)
 
 
 def test_serve_errors_are_cli_errors(

@@ -87,6 +87,14 @@ def register(commands: Any) -> None:
         help="grounding budget of one query (default as 'mlncla infer')",
     )
     serve.add_argument(
+        "--shutdown-timeout",
+        type=float,
+        default=5.0,
+        metavar="SECONDS",
+        help="on Ctrl-C or SIGTERM, wait this long for requests in flight, then stop them "
+        "(default 5; a stopped step stores nothing)",
+    )
+    serve.add_argument(
         "--token-file",
         type=Path,
         metavar="FILE",
@@ -120,6 +128,7 @@ def register(commands: Any) -> None:
 
 def _serve(args: argparse.Namespace) -> int:
     require("fastapi", "uvicorn", "pydantic", extra="serve", command="mlncla serve")
+    _start_forkserver()
     from mlncla.service import ServiceOptions, serve
     from mlncla.service.server import TLS
     from mlncla.store import StoreOptions
@@ -136,6 +145,7 @@ def _serve(args: argparse.Namespace) -> int:
         query_timeout=args.query_timeout,
         step_timeout=args.step_timeout,
         max_timeout=args.max_timeout,
+        shutdown_timeout=args.shutdown_timeout,
         token=_token(args.token_file),
         allowed_hosts=tuple(args.allowed_host),
         cors_origins=tuple(args.cors_origin),
@@ -173,6 +183,19 @@ def _serve(args: argparse.Namespace) -> int:
 
 def _interrupt(number: int, frame: object) -> None:
     raise KeyboardInterrupt
+
+
+def _start_forkserver() -> None:
+    """Start the process the workers are forked from now, so that it imports mlncla
+    while this process does (the pool would start it after this process's imports)."""
+    import multiprocessing
+
+    if "forkserver" not in multiprocessing.get_all_start_methods():
+        return
+    from multiprocessing import forkserver
+
+    forkserver.set_forkserver_preload(["mlncla.service.worker"])  # as the pool's
+    forkserver.ensure_running()
 
 
 def _token(path: Path | None) -> str | None:
