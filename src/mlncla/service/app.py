@@ -15,8 +15,7 @@ from __future__ import annotations
 
 import asyncio
 import logging
-from collections import OrderedDict
-from collections.abc import AsyncIterator, Awaitable, Callable
+from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 from pathlib import Path
 from typing import Any, Literal
@@ -31,6 +30,7 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from mlncla.errors import MlnclaError
 from mlncla.knowledge.report import kept_counts
+from mlncla.service.answers import Answers
 from mlncla.service.calls import Call
 from mlncla.service.errors import error_body, status_of
 from mlncla.service.inputs import ServiceInputError, ServiceNotFoundError, evidence_text
@@ -103,7 +103,7 @@ def create_app(path: str | Path, options: ServiceOptions | None = None) -> FastA
     kb = KnowledgeBase.open(path, options=options.store)
     pool = WorkerPool(kb.path, size=options.worker_count, store=options.store)
     writer = asyncio.Lock()  # one step at a time from this server
-    answers = _Answers(options.query_cache)
+    answers = Answers(options.query_cache)
 
     @asynccontextmanager
     async def lifespan(_: FastAPI) -> AsyncIterator[None]:
@@ -221,7 +221,11 @@ def create_app(path: str | Path, options: ServiceOptions | None = None) -> FastA
             text = evidence_text(request.evidence, request.evidence_name)
             key = (step, text, request.evidence_name, *_query_key(request))
             task = QueryTask(step, request, options.grounding())
-            return await answers.answer(key, call, lambda: call.run(task))
+            # Sampling without a seed gives a new answer each time: never kept, never awaited.
+            deterministic = request.seed is not None or request.method in ("auto", "exact")
+            return await answers.answer(
+                key, call, lambda: call.run(task), deterministic=deterministic
+            )
 
     @app.post("/undo", status_code=201, openapi_extra=_body(UndoRequest))
     async def undo(http: Request) -> UndoResponse:
@@ -347,44 +351,3 @@ def _body(model: type[BaseModel]) -> dict[str, Any]:
     """The OpenAPI request body of an endpoint that reads its body itself."""
     schema = {"schema": model.model_json_schema(ref_template="#/components/schemas/{model}")}
     return {"requestBody": {"required": True, "content": {"application/json": schema}}}
-
-
-class _Answers:
-    """Deterministic answers, per question (step, evidence, options): the same question
-    asked while it is being computed waits for that answer instead of computing it too."""
-
-    def __init__(self, size: int) -> None:
-        self.size = size
-        self._cache: OrderedDict[tuple[Any, ...], QueryResponse] = OrderedDict()
-        self._computing: dict[tuple[Any, ...], tuple[asyncio.Lock, list[None]]] = {}
-
-    def _hit(self, key: tuple[Any, ...]) -> QueryResponse | None:
-        hit = self._cache.get(key)
-        if hit is None:
-            return None
-        self._cache.move_to_end(key)
-        return hit.model_copy(update={"cached": True})
-
-    async def answer(
-        self, key: tuple[Any, ...], call: Call, compute: Callable[[], Awaitable[QueryResponse]]
-    ) -> QueryResponse:
-        hit = self._hit(key)
-        if hit is not None:
-            return hit
-        lock, users = self._computing.setdefault(key, (asyncio.Lock(), []))
-        users.append(None)
-        try:
-            async with call.holding(lock):
-                hit = self._hit(key)  # computed by the query this one waited for
-                if hit is not None:
-                    return hit
-                answer = await compute()
-                if self.size and (answer.exact or key[-1] is not None):  # key[-1]: the seed
-                    self._cache[key] = answer
-                    while len(self._cache) > self.size:
-                        self._cache.popitem(last=False)
-                return answer
-        finally:
-            users.pop()
-            if not users:
-                del self._computing[key]
