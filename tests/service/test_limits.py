@@ -8,6 +8,8 @@ milliseconds), renamed each time so that it is never answered from the cache.
 
 from __future__ import annotations
 
+import os
+import signal
 import socket
 import statistics
 import threading
@@ -19,7 +21,7 @@ from pathlib import Path
 import httpx
 import pytest
 
-from mlncla.service import ServiceOptions
+from mlncla.service import ServerThread, ServiceOptions
 from tests.service.conftest import Service, _serve
 from tests.service.test_http import _files
 from tests.store.steps import step_texts
@@ -181,3 +183,29 @@ def test_a_large_valid_body_is_decoded_by_a_worker(pooled: Service) -> None:
     typo = pooled.client.post("/steps", json={"evidence": atoms, "evidense": 1})
     assert typo.status_code == 422
     assert "body.evidense: Extra inputs are not permitted" in typo.json()["message"]
+
+
+def test_a_worker_killed_from_outside_is_a_json_500_and_is_replaced(
+    kb_file: Path, zhu2014: Path
+) -> None:
+    with ServerThread(kb_file, options=ServiceOptions(workers=1)) as server:
+        pool = server.app.state.pool
+        (pid,) = pool.pids
+        with httpx.Client(base_url=server.url, timeout=60) as client:
+            answers: list[httpx.Response] = []
+            asked = threading.Thread(
+                target=lambda: answers.append(client.post("/query", json=HEAVY))
+            )
+            asked.start()
+            time.sleep(0.5)
+            os.kill(pid, signal.SIGKILL)  # as the kernel does when memory runs out
+            asked.join(timeout=30)
+            (answer,) = answers
+            assert answer.status_code == 500
+            body = answer.json()
+            assert body["error"] == "WorkerCrashedError"
+            assert body["message"] == (
+                "the worker computing this request stopped (killed by signal 9: out of memory?)"
+            )
+            assert client.post("/query", json=_small(zhu2014, 1)).status_code == 200
+            assert pool.pids != [pid]

@@ -123,6 +123,7 @@ def create_app(path: str | Path, options: ServiceOptions | None = None) -> FastA
         responses=_ERRORS,
     )
     # Outermost last: the Host and token checks come before CORS and before any body.
+    app.state.pool = pool  # for monitoring: its workers' ids
     app.add_middleware(BodyLimit, limit=options.max_body_bytes)
     if options.cors_origins:
         app.add_middleware(

@@ -104,7 +104,7 @@ class _Worker:
         if code is None:
             return "still running"
         if code < 0:
-            return f"killed by signal {-code}" + (" (out of memory?)" if code == -9 else "")
+            return f"killed by signal {-code}" + (": out of memory?" if code == -9 else "")
         return f"exit code {code}"
 
 
@@ -151,6 +151,11 @@ class WorkerPool:
         self._idle: asyncio.Queue[_Worker] | None = None
         self._starting: set[asyncio.Future[None]] = set()
         self._closing = False
+
+    @property
+    def pids(self) -> list[int]:
+        """The worker processes' ids."""
+        return sorted(w.process.pid for w in self._workers if w.process.pid is not None)
 
     @property
     def idle(self) -> int:
@@ -211,6 +216,8 @@ class WorkerPool:
             reply = await race(exchange, deadline, gone)
         except BaseException as error:
             if isinstance(error, EOFError | OSError):
+                # Its pipe closed: it is ending; wait for its exit status, to say why.
+                await loop.run_in_executor(self._threads, worker.process.join, _STOP_SECONDS)
                 self._retire(worker)
                 raise WorkerCrashedError(
                     f"the worker computing this request stopped ({worker.describe_exit()})",

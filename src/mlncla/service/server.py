@@ -198,7 +198,7 @@ class ServerThread:
         if tls is not None:
             tls.check()
         self._tls = tls
-        self._app = create_app(path, self._options)
+        self.app = create_app(path, self._options)
         self._host = host
         self._port = port
         self._timeout = startup_timeout
@@ -209,7 +209,7 @@ class ServerThread:
 
     def __enter__(self) -> ServerThread:
         self._socket = _listen(self._host, self._port)
-        self._server = uvicorn.Server(_config(self._app, self._options, self._tls, "warning"))
+        self._server = uvicorn.Server(_config(self.app, self._options, self._tls, "warning"))
         self._thread = threading.Thread(
             target=self._server.run, kwargs={"sockets": [self._socket]}, daemon=True
         )
