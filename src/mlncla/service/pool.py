@@ -238,14 +238,14 @@ class WorkerPool:
         """Kill a worker and start its replacement (in the background)."""
         worker.kill()
         self._workers.discard(worker)
+        loop = asyncio.get_running_loop()
+        reaped = loop.run_in_executor(self._threads, worker.reap, _STOP_SECONDS)
+        reaped.add_done_callback(_retrieve)
         if self._closing:
             return
-        loop = asyncio.get_running_loop()
         future = asyncio.ensure_future(self._replace(loop))
         self._starting.add(future)
         future.add_done_callback(self._starting.discard)
-        reaped = loop.run_in_executor(self._threads, worker.reap, _STOP_SECONDS)
-        reaped.add_done_callback(_retrieve)
 
     async def _replace(self, loop: asyncio.AbstractEventLoop) -> None:
         try:
