@@ -23,7 +23,8 @@ latency of a request that does not wait for others.
 
 Then, written to ``benchmarks/results/service_workers.json`` (``--part workers`` runs
 only these): the throughput of computed queries (every query about new objects, so none
-is answered from the cache) with 1 and with 8 clients that never pause, served by the
+is answered from the cache) with 1 and with 8 clients that never pause (alternated over
+``ROUNDS`` rounds; the median ratio), served by the
 default worker pool (one process per core; target: 8 clients get >= 1.6x one client's
 throughput on 2 cores), and the latency of a 4 MiB body of the wrong type
 (``{"evidence": [1, 1, ...]}``; target <= 1 s), with ``/health``'s latency measured
@@ -63,6 +64,7 @@ PACE = 0.25  # seconds between one client's requests in the paced runs (8 client
 TARGETS = {"query_p50_s": 0.010, "step_p50_s": 0.100, "errors": 0, "lost_steps": 0}
 THROUGHPUT_QUERIES = {1: 40, 8: 120}  # computed queries per run, by clients
 THROUGHPUT_TARGET = 1.6  # 8 clients / 1 client, on 2 cores
+ROUNDS = 3  # of 1 client then 8; the median ratio is reported
 WRONG_TYPED = b'{"evidence": [' + b",".join([b"1"] * (2 * 2**20 - 10)) + b"]}"  # 4 MiB
 WRONG_TYPED_TARGET_S = 1.0
 
@@ -372,10 +374,14 @@ def workers_part() -> list[dict[str, Any]]:
                 for n in range(8):
                     warm.post("/query", json={"evidence": _renamed(test, 10_000 + n)})
             parallel_before = machine_parallelism()
-            one = throughput(url, test, 1, 0)
-            eight = throughput(url, test, 8, 1000)
+            # Alternated, so that a change in the machine's load affects both alike.
+            rounds = []
+            for number in range(ROUNDS):
+                one = throughput(url, test, 1, 2000 * number)
+                eight = throughput(url, test, 8, 2000 * number + 1000)
+                rounds.append((one, eight, eight["queries_per_s"] / one["queries_per_s"]))
             parallel_after = machine_parallelism()
-            ratio = eight["queries_per_s"] / one["queries_per_s"]
+            one, eight, ratio = sorted(rounds, key=lambda r: r[2])[len(rounds) // 2]  # median
             bodies = [wrong_typed_bodies(url, heavy) for heavy in (False, True)]
         finally:
             server.terminate()
@@ -383,8 +389,9 @@ def workers_part() -> list[dict[str, Any]]:
             if server.stderr is not None:
                 server.stderr.close()
     print(
-        f"computed queries: 1 client {one['queries_per_s']:.1f}/s, 8 clients "
-        f"{eight['queries_per_s']:.1f}/s: {ratio:.2f}x (target >= {THROUGHPUT_TARGET}x), "
+        f"computed queries (median of {ROUNDS} rounds: "
+        f"{', '.join(f'{r[2]:.2f}x' for r in rounds)}): 1 client {one['queries_per_s']:.1f}/s, "
+        f"8 clients {eight['queries_per_s']:.1f}/s: {ratio:.2f}x (target >= {THROUGHPUT_TARGET}x), "
         f"errors {one['errors'] + eight['errors']}; the machine's own speed-up of 2 "
         f"processes over 1 meanwhile: {parallel_before:.2f}x before, {parallel_after:.2f}x after"
     )
@@ -404,6 +411,7 @@ def workers_part() -> list[dict[str, Any]]:
             "one_client": one,
             "eight_clients": eight,
             "ratio": ratio,
+            "ratios_of_rounds": [r[2] for r in rounds],
             "target_ratio": THROUGHPUT_TARGET,
             "meets_target": ratio >= THROUGHPUT_TARGET,
             # pure CPU work in 2 processes vs 1 just before and after: the ceiling

@@ -209,3 +209,14 @@ def test_a_worker_killed_from_outside_is_a_json_500_and_is_replaced(
             )
             assert client.post("/query", json=_small(zhu2014, 1)).status_code == 200
             assert pool.pids != [pid]
+
+
+def test_a_query_above_the_grounding_budget_is_refused(kb_file: Path) -> None:
+    with serving(kb_file, ServiceOptions(workers=1, max_ground_literals=1000)) as service:
+        started = time.perf_counter()
+        response = service.client.post("/query", json=HEAVY)
+        assert time.perf_counter() - started < 5
+        assert response.status_code == 400
+        body = response.json()
+        assert body["error"] == "GroundingLimitError"
+        assert "literals, above the limit of 1,000" in body["message"]
