@@ -67,10 +67,10 @@ _ERRORS: dict[int | str, dict[str, Any]] = {
     code: {"model": ErrorBody, "description": text}
     for code, text in [
         (400, "bad input: the message gives the position and the fix"),
+        (401, "a bearer token is needed (or the one sent is wrong)"),
         (404, "no such step or category"),
         (409, "the step's base is no longer the last step"),
         (413, "the request body is too large"),
-        (401, "a bearer token is needed (or the one sent is wrong)"),
         (422, "the request body does not match the schema"),
         (503, "the knowledge base is locked or read-only"),
         (504, "the request did not finish within its time limit (it was stopped)"),
@@ -88,6 +88,12 @@ Every step is one serialisable transaction: a step is computed on the last step 
 *base*) and recomputed if another writer got there first, or refused with 409 if the
 request pinned its `base`. A bad request is a 4xx answer with an `ErrorBody` (message,
 hint, file, line, column, and `text`, what the CLI prints) and changes nothing.
+
+Queries and steps are computed by worker processes within a time limit (the server's,
+or the request's own `timeout` in seconds, up to the server's maximum): past it, or when
+the client disconnects, the computation is stopped (a 504 names the limit) and a stopped
+step stores nothing. When the server has a token, every request needs
+`Authorization: Bearer <token>`.
 """
 
 
@@ -122,8 +128,8 @@ def create_app(path: str | Path, options: ServiceOptions | None = None) -> FastA
         lifespan=lifespan,
         responses=_ERRORS,
     )
-    # Outermost last: the Host and token checks come before CORS and before any body.
     app.state.pool = pool  # for monitoring: its workers' ids
+    # Outermost last: the Host and token checks come before CORS and before any body.
     app.add_middleware(BodyLimit, limit=options.max_body_bytes)
     if options.cors_origins:
         app.add_middleware(
