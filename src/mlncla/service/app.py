@@ -113,11 +113,13 @@ def create_app(path: str | Path, options: ServiceOptions | None = None) -> FastA
 
     @asynccontextmanager
     async def lifespan(_: FastAPI) -> AsyncIterator[None]:
-        await pool.start()  # before the first request: it does not wait for imports
         try:
-            yield
+            await pool.start()  # before the first request: it does not wait for imports
+            try:
+                yield
+            finally:
+                await pool.close()
         finally:
-            await pool.close()
             kb.close()
 
     app = FastAPI(
