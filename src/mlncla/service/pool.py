@@ -12,6 +12,8 @@ is ready in milliseconds; never forked from the threaded server), ``spawn`` else
 from __future__ import annotations
 
 import asyncio
+import heapq
+import itertools
 import logging
 import multiprocessing
 import time
@@ -26,7 +28,7 @@ from typing import Any, TypeVar
 from mlncla.errors import MlnclaError
 from mlncla.service import worker as worker_module
 from mlncla.service.errors import WorkerCrashedError
-from mlncla.service.worker import Reply, Task
+from mlncla.service.worker import DecodeTask, LearnTask, QueryTask, Reply, Task
 from mlncla.store import StoreOptions
 
 __all__ = [
@@ -137,6 +139,47 @@ def _start(context: BaseContext, path: Path, options: StoreOptions) -> _Worker:
     return worker
 
 
+class _Idle:
+    """Idle workers, handed to waiting tasks by priority (lowest first), then in order of
+    arrival: decoding a body (quick) before a step, a step before a query, so that a
+    stream of queries neither holds up the writers nor a refusal."""
+
+    def __init__(self) -> None:
+        self._workers: list[_Worker] = []
+        self._waiting: list[tuple[int, int, asyncio.Future[_Worker]]] = []
+        self._order = itertools.count()
+
+    def __len__(self) -> int:
+        return len(self._workers)
+
+    def put(self, worker: _Worker) -> None:
+        while self._waiting:
+            _, _, future = heapq.heappop(self._waiting)
+            if not future.done():  # not given up
+                future.set_result(worker)
+                return
+        self._workers.append(worker)
+
+    def take_all(self) -> list[_Worker]:
+        workers, self._workers = self._workers, []
+        return workers
+
+    async def get(self, priority: int) -> _Worker:
+        if self._workers:  # then no one waits: put() serves waiters first
+            return self._workers.pop(0)
+        future: asyncio.Future[_Worker] = asyncio.get_running_loop().create_future()
+        heapq.heappush(self._waiting, (priority, next(self._order), future))
+        try:
+            return await future
+        except asyncio.CancelledError:
+            if future.done() and not future.cancelled():
+                self.put(future.result())  # handed over just as the task gave up
+            raise
+
+
+_PRIORITY: dict[type, int] = {DecodeTask: 0, LearnTask: 1, QueryTask: 2}
+
+
 class WorkerPool:
     """``size`` worker processes over the knowledge base at ``path``."""
 
@@ -148,7 +191,7 @@ class WorkerPool:
         # Threads block on the workers' pipes (one per busy worker) and start workers.
         self._threads = ThreadPoolExecutor(2 * size + 2, thread_name_prefix="mlncla-pool")
         self._workers: set[_Worker] = set()
-        self._idle: asyncio.Queue[_Worker] | None = None
+        self._idle = _Idle()
         self._starting: set[asyncio.Future[None]] = set()
         self._closing = False
 
@@ -160,7 +203,7 @@ class WorkerPool:
     @property
     def idle(self) -> int:
         """How many workers are ready for a task now."""
-        return 0 if self._idle is None else self._idle.qsize()
+        return len(self._idle)
 
     async def start(self) -> None:
         """Start every worker and wait until each has opened the knowledge base.
@@ -170,7 +213,6 @@ class WorkerPool:
         MlnclaError
             A worker could not open the knowledge base (the error it met).
         """
-        self._idle = asyncio.Queue()
         loop = asyncio.get_running_loop()
         started = await asyncio.gather(
             *(self._run_thread(loop, _start) for _ in range(self.size)), return_exceptions=True
@@ -178,7 +220,7 @@ class WorkerPool:
         for result in started:
             if isinstance(result, _Worker):
                 self._workers.add(result)
-                self._idle.put_nowait(result)
+                self._idle.put(result)
         for result in started:
             if isinstance(result, BaseException):
                 await self.close()
@@ -201,13 +243,12 @@ class WorkerPool:
         WorkerReplyError, WorkerInternalError, WorkerCrashedError
             The task failed: bad input, a bug, the worker died.
         """
-        assert self._idle is not None, "start the pool first"
-        getter = asyncio.ensure_future(self._idle.get())
+        getter = asyncio.ensure_future(self._idle.get(_PRIORITY[type(task)]))
         try:
             worker = await race(getter, deadline, gone)
         except BaseException:
             if getter.done() and not getter.cancelled() and getter.exception() is None:
-                self._idle.put_nowait(getter.result())  # got one just as we gave up
+                self._idle.put(getter.result())  # got one just as we gave up
             raise
         loop = asyncio.get_running_loop()
         exchange = loop.run_in_executor(self._threads, worker.exchange, task)
@@ -226,7 +267,7 @@ class WorkerPool:
                 ) from None
             self._retire(worker)  # out of time, client gone, or cancelled: stop computing
             raise
-        self._idle.put_nowait(worker)
+        self._idle.put(worker)
         if reply[0] == "ok":
             return reply[1]
         if reply[0] == "error":
@@ -258,8 +299,7 @@ class WorkerPool:
             await loop.run_in_executor(self._threads, worker.reap, _STOP_SECONDS)
             return
         self._workers.add(worker)
-        assert self._idle is not None
-        self._idle.put_nowait(worker)
+        self._idle.put(worker)
 
     async def close(self) -> None:
         """Stop every worker: idle ones leave when their pipe closes, busy ones are killed."""
@@ -267,9 +307,7 @@ class WorkerPool:
         if self._starting:
             await asyncio.gather(*self._starting, return_exceptions=True)
         workers, self._workers = list(self._workers), set()
-        idle = set()
-        while self._idle is not None and not self._idle.empty():
-            idle.add(self._idle.get_nowait())
+        idle = set(self._idle.take_all())
         for worker in workers:
             if worker in idle:
                 worker.connection.close()
