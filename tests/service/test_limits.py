@@ -220,3 +220,13 @@ def test_a_query_above_the_grounding_budget_is_refused(kb_file: Path) -> None:
         body = response.json()
         assert body["error"] == "GroundingLimitError"
         assert "literals, above the limit of 1,000" in body["message"]
+
+
+def test_a_query_above_the_atom_budget_is_refused(kb_file: Path) -> None:
+    with serving(kb_file, ServiceOptions(workers=1, max_ground_atoms=1000)) as service:
+        response = service.client.post("/query", json=HEAVY)
+        assert response.status_code == 400
+        body = response.json()
+        assert body["error"] == "GroundingLimitError"
+        assert "above the limit of 1,000" in body["message"]
+        assert "--max-ground-atoms" in body["hint"] or "max_atoms" in body["hint"]

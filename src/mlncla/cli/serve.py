@@ -87,6 +87,13 @@ def register(commands: Any) -> None:
         help="grounding budget of one query (default as 'mlncla infer')",
     )
     serve.add_argument(
+        "--max-ground-atoms",
+        type=int,
+        default=None,
+        metavar="N",
+        help="largest table of ground atoms of one query (default as 'mlncla infer')",
+    )
+    serve.add_argument(
         "--shutdown-timeout",
         type=float,
         default=5.0,
@@ -133,11 +140,11 @@ def _serve(args: argparse.Namespace) -> int:
     from mlncla.service.server import TLS
     from mlncla.store import StoreOptions
 
-    limits = (
-        {}
-        if args.max_ground_literals is None
-        else {"max_ground_literals": args.max_ground_literals}
-    )
+    limits = {
+        name: value
+        for name in ("max_ground_literals", "max_ground_atoms")
+        if (value := getattr(args, name)) is not None
+    }
     options = ServiceOptions(
         max_body_bytes=args.max_body,
         query_cache=args.query_cache,

@@ -65,8 +65,10 @@ class ServiceOptions:
         worker is stopped and replaced (a stopped step stores nothing).
     max_timeout
         The largest ``timeout`` a request may ask for.
-    max_ground_literals
-        The grounding budget of one query (as ``mlncla infer --max-ground-literals``).
+    max_ground_literals, max_ground_atoms
+        The grounding budget of one query (as ``mlncla infer --max-ground-literals`` and
+        ``--max-ground-atoms``): the ground network's literals and the table of ground atoms,
+        both checked before they are allocated.
     token
         When set, every request must carry ``Authorization: Bearer <token>`` (401
         otherwise), ``/health`` included.
@@ -93,6 +95,7 @@ class ServiceOptions:
     step_timeout: float = 300.0
     max_timeout: float = 3600.0
     max_ground_literals: int = GroundingOptions().max_literals
+    max_ground_atoms: int = GroundingOptions().max_atoms
     token: str | None = field(default=None, repr=False)  # a secret is never logged
     allowed_hosts: tuple[str, ...] = ()
     cors_origins: tuple[str, ...] = ()
@@ -111,6 +114,7 @@ class ServiceOptions:
             step_timeout=Real(low=0, open_low=True),
             max_timeout=Real(low=0, open_low=True),
             max_ground_literals=Integer(low=1),
+            max_ground_atoms=Integer(low=1),
             allowed_hosts=Each(_Name()),
             cors_origins=Each(_Name()),
             shutdown_timeout=Real(low=0),
@@ -129,4 +133,8 @@ class ServiceOptions:
     def grounding(self) -> GroundingOptions:
         """The grounding budget of one query: every service limit on grounding is passed
         here, in one place."""
-        return GroundingOptions(max_literals=self.max_ground_literals, merge_formulas=True)
+        return GroundingOptions(
+            max_literals=self.max_ground_literals,
+            max_atoms=self.max_ground_atoms,
+            merge_formulas=True,
+        )
