@@ -25,11 +25,14 @@ def _load(case: Path):  # type: ignore[no-untyped-def]
     return mln, evidence, expected
 
 
-@pytest.mark.parametrize("method", ["auto", "exact"])
+# exact_max_atoms=0: every component by variable elimination instead of enumeration
+@pytest.mark.parametrize(("method", "exact_max_atoms"), [("auto", 20), ("exact", 20), ("exact", 0)])
 @pytest.mark.parametrize("case", MARGINAL_CASES, ids=[c.name for c in MARGINAL_CASES])
-def test_exact_methods_match_to_1e_9(case: Path, method: str) -> None:
+def test_exact_methods_match_to_1e_9(case: Path, method: str, exact_max_atoms: int) -> None:
     mln, evidence, expected = _load(case)
-    result = infer(mln, evidence, query=expected["query"], method=method)
+    result = infer(
+        mln, evidence, query=expected["query"], method=method, exact_max_atoms=exact_max_atoms
+    )
     marginals = result.marginals()
     assert set(marginals) == set(expected["marginals"])
     for atom, p in expected["marginals"].items():
@@ -50,9 +53,16 @@ def test_samplers_within_their_standard_error(case: Path, method: str) -> None:
         assert abs(estimate - p) <= tolerance, (atom, estimate, p, n)
 
 
-@pytest.mark.parametrize("exact_max_atoms", [20, 0])
+# enumeration, max-product elimination, MaxWalkSAT
+@pytest.mark.parametrize(
+    ("exact_max_atoms", "exact_max_table"),
+    [(20, 1 << 22), (0, 1 << 22), (0, 0)],
+    ids=["enumeration", "elimination", "maxwalksat"],
+)
 @pytest.mark.parametrize("case", MARGINAL_CASES, ids=[c.name for c in MARGINAL_CASES])
-def test_map_is_optimal_and_satisfies_hard_formulas(case: Path, exact_max_atoms: int) -> None:
+def test_map_is_optimal_and_satisfies_hard_formulas(
+    case: Path, exact_max_atoms: int, exact_max_table: int
+) -> None:
     mln, evidence, expected = _load(case)
     result = infer(
         mln,
@@ -61,6 +71,7 @@ def test_map_is_optimal_and_satisfies_hard_formulas(case: Path, exact_max_atoms:
         method="map",
         seed=3,
         exact_max_atoms=exact_max_atoms,
+        exact_max_table=exact_max_table,
     )
     assert result.state is not None
     worlds = enumerate_worlds(mln, evidence)

@@ -53,7 +53,8 @@ def model_and_reference():  # type: ignore[no-untyped-def]
 @pytest.mark.parametrize("method", ["auto", "mcsat"])
 def test_within_0_02_of_a_long_gibbs_reference(model_and_reference, method: str) -> None:  # type: ignore[no-untyped-def]
     mln, evidence, by_variable = model_and_reference
-    result = infer(mln, evidence, query=QUERY, method=method, seed=3)
+    # (exact_max_table=0: the sampled path of auto, not the elimination that solves it)
+    result = infer(mln, evidence, query=QUERY, method=method, seed=3, exact_max_table=0)
     reference = by_variable[result.components.variable_of(result.atoms)]
     error = np.abs(result.probabilities - reference)
     assert error.mean() <= 0.02, (method, error.mean())

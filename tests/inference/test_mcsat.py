@@ -89,7 +89,7 @@ def test_auto_sends_near_deterministic_components_to_mcsat() -> None:
     cases = ((soft, "gibbs"), (field, "gibbs"), (MODELS["hard_equivalence"], "mcsat"))
     for text, expected in cases:
         mln = parse_mln(text)
-        result = infer(mln, query=QUERY, exact_max_atoms=0, samples=200, seed=1)
+        result = infer(mln, query=QUERY, exact_max_atoms=0, exact_max_table=0, samples=200, seed=1)
         assert set(result.diagnostics.samplers) == {expected}, text
 
 
@@ -139,6 +139,7 @@ def test_progress_runs_once_over_every_sampled_group() -> None:
         parse_mln(text),
         query=QUERY,
         exact_max_atoms=0,
+        exact_max_table=0,
         samples=100,
         burn_in=10,
         seed=2,

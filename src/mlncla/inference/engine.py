@@ -1,11 +1,13 @@
 """The inference driver: ground, split into components, solve each, assemble the answer.
 
 ``method="auto"`` solves every component with at most ``exact_max_atoms`` unknown atoms
-exactly (enumeration); a larger one by Gibbs sampling if it has no hard and no
-near-deterministic factor (|w| < ``NEAR_DETERMINISTIC_WEIGHT``), by MC-SAT otherwise.
-``"exact"`` enumerates every component; ``"mcsat"`` and ``"gibbs"`` sample every component
-(also the small ones) with one algorithm; ``"map"`` returns the most probable state (exact
-argmax on small components, MaxWalkSAT on the others).
+exactly by enumeration, a larger one exactly by variable elimination when no table of its
+min-fill order exceeds ``exact_max_table`` entries (:mod:`mlncla.inference.dispatch`), and
+the rest by Gibbs sampling if it has no hard and no near-deterministic factor
+(|w| < ``NEAR_DETERMINISTIC_WEIGHT``), by MC-SAT otherwise. ``"exact"`` enumerates or
+eliminates every component (an error if one fits neither); ``"mcsat"`` and ``"gibbs"``
+sample every component (also the small ones) with one algorithm; ``"map"`` returns the most
+probable state (exact argmax or max-product where they fit, MaxWalkSAT on the others).
 
 Samplers run ``chains`` chains (seeds derived from ``seed``; ``samples`` kept in total) and
 report Rao-Blackwellised marginals, their effective sample sizes and split-R-hat; a
@@ -24,7 +26,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from mlncla.errors import HardConstraintError, InferenceError
+from mlncla.errors import InferenceError
 from mlncla.grounding import (
     Components,
     GroundingOptions,
@@ -34,7 +36,7 @@ from mlncla.grounding import (
 )
 from mlncla.inference.algorithms import ALGORITHMS, LocalSolution, SamplerOptions
 from mlncla.inference.chains import per_chain_samples
-from mlncla.inference.exact import solve_exact
+from mlncla.inference.dispatch import solve_exact_part
 from mlncla.inference.queries import resolve_query
 from mlncla.inference.result import Diagnostics, InferenceResult
 from mlncla.inference.subnetwork import LocalNetwork, select_components
@@ -42,7 +44,6 @@ from mlncla.model.evidence import Database, Evidence
 from mlncla.model.mln import MLN
 from mlncla.model.query import QueryAtom
 from mlncla.options import InstanceOf, Integer, OneOf, resolve, validate
-from mlncla.syntax.printer import format_formula
 
 __all__ = ["InferenceOptions", "infer"]
 
@@ -69,6 +70,9 @@ class InferenceOptions:
         ``auto`` (default), ``exact``, ``mcsat``, ``gibbs`` or ``map`` (see the module).
     exact_max_atoms
         Components with at most this many unknown atoms are enumerated (``auto``, ``map``).
+    exact_max_table
+        Larger components are eliminated exactly when no table of their elimination order
+        has more entries than this (default 2^22, 32 MiB of float64; 0: never eliminate).
     samples, burn_in, seed
         For sampling: ``samples`` kept in total over the chains, ``burn_in`` per chain;
         the same seed gives identical output.
@@ -85,6 +89,7 @@ class InferenceOptions:
 
     method: str = "auto"
     exact_max_atoms: int = 20
+    exact_max_table: int = 1 << 22
     samples: int = 1000
     burn_in: int = 100
     seed: int | None = None
@@ -96,6 +101,7 @@ class InferenceOptions:
             self,
             method=OneOf(*METHODS),
             exact_max_atoms=Integer(low=0, high=30),  # 2^30 worlds at most
+            exact_max_table=Integer(low=0, high=1 << 32),  # 32 GiB of float64 at most
             samples=Integer(low=1),
             burn_in=Integer(low=0),
             seed=Integer(optional=True),
@@ -170,18 +176,16 @@ def infer(
     query_vars = components.variable_of(query_atoms)
     needed = np.unique(components.component_of_variable[query_vars])
     sizes = components.sizes[needed]
-    if options.method in ("auto", "map"):
-        exact_mask = sizes <= options.exact_max_atoms
-    elif options.method == "exact":
-        if np.any(sizes > options.exact_max_atoms):
-            raise InferenceError(
-                f"a component has {int(sizes.max())} unknown atoms, too many to enumerate "
-                f"(exact_max_atoms={options.exact_max_atoms})",
-                hint="use method='auto' or 'mcsat', or raise exact_max_atoms (at most 30)",
-            )
-        exact_mask = np.ones(len(needed), dtype=bool)
-    else:
-        exact_mask = np.zeros(len(needed), dtype=bool)
+    exact = solve_exact_part(
+        network,
+        components,
+        needed,
+        w,
+        method=options.method,
+        exact_max_atoms=options.exact_max_atoms,
+        exact_max_table=options.exact_max_table,
+    )
+    exact_mask = exact.solved
 
     n_all = len(components.variables)
     probability = np.full(n_all, np.nan)
@@ -190,15 +194,10 @@ def infer(
     n_eff = np.full(n_all, np.inf)
     rhat = np.full(n_all, np.nan)
     unsatisfied = unmet = proposed = accepted = 0
-    if exact_mask.any():
-        local = select_components(network, components, needed[exact_mask], w)
-        solution = solve_exact(local)
-        if not solution.feasible.all():
-            raise _infeasible(network, local, solution.feasible)
-        probability[local.variables] = solution.marginals
-        state[local.variables] = solution.map_state
-        with np.errstate(divide="ignore"):
-            log_odds[local.variables] = np.log(solution.marginals) - np.log1p(-solution.marginals)
+    probability[exact.variables] = exact.marginals
+    state[exact.variables] = exact.map_state
+    with np.errstate(divide="ignore", invalid="ignore"):
+        log_odds[exact.variables] = np.log(exact.marginals) - np.log1p(-exact.marginals)
     sampled = needed[~exact_mask]
     groups = _sampler_groups(options.method, network, components, sampled, w)
     given = resolved.given_warnings(network.evidence)
@@ -247,6 +246,12 @@ def infer(
         components=len(needed),
         largest_component=int(sizes.max()) if len(sizes) else 0,
         exact_components=int(exact_mask.sum()),
+        enumerated_components=exact.enumerated,
+        eliminated_components=exact.eliminated,
+        largest_table=exact.largest_table,
+        treewidth=exact.treewidth,
+        needed_table=exact.needed_table,
+        solvers=exact.reasons,
         sampled_components=int((~exact_mask).sum()),
         factors=network.factor_count,
         clauses=network.clause_count,
@@ -347,16 +352,3 @@ def _convergence_warnings(
             "(a SampleSAT walk was cut short); the marginals may be biased"
         )
     return messages
-
-
-def _infeasible(
-    network: GroundNetwork, local: LocalNetwork, feasible: NDArray[np.bool_]
-) -> HardConstraintError:
-    bad = np.flatnonzero(~feasible)
-    factors = local.factors[np.isin(local.factor_component, bad) & local.factor_hard]
-    formulas = sorted({int(network.factor_formula[f]) for f in factors})
-    shown = ", ".join(f"'{format_formula(network.mln.formulas[i].formula)}'" for i in formulas[:3])
-    return HardConstraintError(
-        f"the hard formulas cannot all be true given the evidence ({shown})",
-        hint="check the hard formulas and exactly-one blocks against the evidence",
-    )

@@ -27,6 +27,13 @@ class Diagnostics:
     iterations whose slice could not keep all its requirements (each such iteration
     keeps the previous world); ``moves_proposed`` and ``moves_accepted`` count
     SampleSAT's Metropolis-Hastings moves (their ratio is its acceptance rate).
+
+    ``exact_components`` is ``enumerated_components`` (at most ``exact_max_atoms``
+    unknown atoms) plus ``eliminated_components`` (variable elimination within
+    ``exact_max_table``); ``largest_table`` (entries) and ``treewidth`` are the largest
+    over eliminated components (0 and -1 if none), ``needed_table`` the least table a
+    component left to sampling would have needed (0 if none), and ``solvers`` says in one
+    line per solver which components it took and why.
     """
 
     method: str
@@ -49,6 +56,12 @@ class Diagnostics:
     unmet_requirements: int = 0
     moves_proposed: int = 0
     moves_accepted: int = 0
+    enumerated_components: int = 0
+    eliminated_components: int = 0
+    largest_table: int = 0
+    treewidth: int = -1
+    needed_table: int = 0
+    solvers: tuple[str, ...] = ()
 
     @property
     def acceptance(self) -> float | None:
@@ -73,6 +86,12 @@ class Diagnostics:
             "components": self.components,
             "largest_component": self.largest_component,
             "exact_components": self.exact_components,
+            "enumerated_components": self.enumerated_components,
+            "eliminated_components": self.eliminated_components,
+            "largest_table": self.largest_table,
+            "treewidth": self.treewidth,
+            "needed_table": self.needed_table,
+            "solvers": list(self.solvers),
             "sampled_components": self.sampled_components,
             "factors": self.factors,
             "clauses": self.clauses,
