@@ -18,7 +18,7 @@ from mlncla.cli.progress import progress_bar
 from mlncla.errors import SemanticError
 from mlncla.grounding import GroundingOptions
 from mlncla.inference import explain, infer
-from mlncla.inference.engine import METHODS
+from mlncla.inference.engine import METHODS, InferenceOptions
 from mlncla.syntax import load_evidence, load_mln
 from mlncla.syntax.query import parse_query
 
@@ -30,8 +30,9 @@ def register(commands: Any) -> None:
         "infer",
         help=HELP["infer"],
         description="Ground MODEL.mln against the evidence and answer the query (--method "
-        "auto): exactly on components small enough to enumerate; by Gibbs sampling on larger "
-        "ones without hard or near-deterministic formulas; by MC-SAT on the rest. Sampled "
+        "auto): exactly on components small enough to enumerate, or to eliminate within "
+        "--exact-max-table; by Gibbs sampling on others without hard or near-deterministic "
+        "formulas; by MC-SAT on the rest. Sampled "
         "components run several chains; one that has not converged (split-R-hat > 1.1) is "
         "reported as a warning.",
     )
@@ -104,6 +105,14 @@ def register(commands: Any) -> None:
         help="enumerate components with at most this many unknown atoms (default 20)",
     )
     parser.add_argument(
+        "--exact-max-table",
+        type=int,
+        default=InferenceOptions().exact_max_table,
+        metavar="N",
+        help="solve larger components exactly by variable elimination when no table of "
+        "it exceeds N entries (default %(default)s; 0: sample them)",
+    )
+    parser.add_argument(
         "--max-ground-literals",
         type=int,
         default=GroundingOptions().max_literals,
@@ -156,6 +165,7 @@ def run(args: argparse.Namespace) -> int:
             chains=args.chains,
             seed=args.seed,
             exact_max_atoms=args.exact_max_atoms,
+            exact_max_table=args.exact_max_table,
             grounding=grounding,
             progress=progress,
         )
