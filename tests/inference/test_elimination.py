@@ -20,7 +20,7 @@ from mlncla.grounding.reference import enumerate_marginals
 from mlncla.inference import InferenceOptions, infer
 from mlncla.inference.elimination import solve_elimination
 from mlncla.inference.exact import solve_exact
-from mlncla.inference.ordering import plan_elimination
+from mlncla.inference.ordering import best_plan, plan_elimination
 from mlncla.inference.subnetwork import LocalNetwork, select_components
 from mlncla.model import MLN, Evidence
 from mlncla.options import OptionError
@@ -475,6 +475,20 @@ def test_min_fill_order_on_a_star_and_a_cycle() -> None:
             assert not separator
     clique = plan_elimination([2] * 5, [tuple(range(5))], max_table=16)
     assert not clique.fits and clique.needed == 32 and clique.order == ()
+
+
+def test_best_plan_sweeps_wide_grids() -> None:
+    rows, width = 20, 10
+    scopes = [(r * width + c, r * width + c + 1) for r in range(rows) for c in range(width - 1)]
+    scopes += [(r * width + c, (r + 1) * width + c) for r in range(rows - 1) for c in range(width)]
+    greedy = plan_elimination([2] * (rows * width), scopes, 1 << 22)
+    best = best_plan([2] * (rows * width), scopes, 1 << 22)
+    assert best.treewidth <= width + 1 < greedy.treewidth
+    swept = plan_elimination([2] * (rows * width), scopes, 1 << 22, heuristic="sweep")
+    assert (best.largest_table, best.order) == (swept.largest_table, swept.order)
+    # within the budget of the sweep only: the other two do not fit
+    assert best_plan([2] * (rows * width), scopes, swept.largest_table).fits
+    assert not plan_elimination([2] * (rows * width), scopes, swept.largest_table).fits
 
 
 def test_exact_max_table_is_validated() -> None:

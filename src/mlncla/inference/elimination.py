@@ -31,7 +31,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mlncla.inference.factors import FactorTables, factor_tables
-from mlncla.inference.ordering import EliminationPlan, plan_elimination
+from mlncla.inference.ordering import EliminationPlan, best_plan
 from mlncla.inference.subnetwork import LocalNetwork
 
 __all__ = ["TOTAL_TABLES", "EliminationSolution", "solve_elimination"]
@@ -126,8 +126,10 @@ def _sum_product(
     scopes: list[tuple[int, ...]],
     tables: list[NDArray[np.float64]],
     batch: int,
+    certain: bool,
 ) -> tuple[NDArray[np.float64], list[NDArray[np.float64]]]:
-    """log Z (per component of the batch) and, per step, the marginal of its variable."""
+    """log Z (per component of the batch) and, per step, the unnormalised log-marginal of
+    its variable (``certain``: some table holds -inf, a hard factor or a ruled-out value)."""
     tree = _Batch(plan, dims, tables)
     psi: list[NDArray[np.float64]] = []
     messages: list[NDArray[np.float64]] = []
@@ -155,21 +157,18 @@ def _sum_product(
         )
         psi[step] = np.zeros(0)  # (no longer needed: free it as we go)
         axis = cluster.index(plan.order[step])
-        log_p = _lse(belief, tuple(1 + a for a in range(len(cluster)) if a != axis))
-        marginals[step] = np.exp(log_p - _finite(_lse(log_p, (1,)))[:, None])
+        marginals[step] = _lse(belief, tuple(1 + a for a in range(len(cluster)) if a != axis))
         for child in children[step]:
             separator = tree.separators[child]
             summed = _lse(belief, tuple(1 + a for a, u in enumerate(cluster) if u not in separator))
             # Hugin's 0/0 = 0: where the child's message is -inf, so is ``summed``
-            delta[child] = summed - _finite(messages[child])
+            message = messages[child]
+            delta[child] = summed - (_finite(message) if certain else message)
     return log_z, marginals
 
 
 def _finite(a: NDArray[np.float64]) -> NDArray[np.float64]:
-    """``a`` with -inf as 0 (subtracting it then leaves -inf entries -inf, without NaN).
-
-    An infeasible component's marginals come out as 0; the caller marks them NaN.
-    """
+    """``a`` with -inf as 0 (subtracting it then leaves -inf entries -inf, without NaN)."""
     return np.where(np.isneginf(a), 0.0, a)
 
 
@@ -229,7 +228,8 @@ def solve_elimination(
     total = largest.copy()
     treewidth = np.full(n_comp, -1, dtype=np.int64)
     var_ptr = np.concatenate(([0], np.cumsum(tables.variable_size))).astype(np.int64)
-    flat = np.full(int(var_ptr[-1]), np.nan)  # per (variable, value): marginal or MAP 0/1
+    # per (variable, value): log-marginal (normalised at the end) or MAP state 0/1
+    flat = np.full(int(var_ptr[-1]), np.nan)
     table_start = np.searchsorted(tables.table_component, np.arange(n_comp + 1))
     for comps, plan, dims, rel_scopes in _batches(tables, table_start, max_table):
         largest[comps], total[comps] = plan.needed, plan.total_table
@@ -239,7 +239,7 @@ def solve_elimination(
         step = max(1, (TOTAL_TABLES * max_table) // max(plan.total_table, 1))
         for first in range(0, len(comps), step):
             part = comps[first : first + step]
-            batch = _gather(tables, table_start, part, rel_scopes, dims)
+            batch, certain = _gather(tables, table_start, part, rel_scopes, dims)
             starts = tables.component_start[part]
             if map_state:
                 score, state = _max_product(plan, dims, rel_scopes, batch, len(part))
@@ -248,10 +248,14 @@ def solve_elimination(
                     cells = var_ptr[starts + r][:, None] + np.arange(d)
                     flat[cells] = state[:, r][:, None] == np.arange(d)
             else:
-                log_z[part], marginals = _sum_product(plan, dims, rel_scopes, batch, len(part))
+                log_z[part], marginals = _sum_product(
+                    plan, dims, rel_scopes, batch, len(part), certain
+                )
                 for s, v in enumerate(plan.order):
                     cells = var_ptr[starts + v][:, None] + np.arange(dims[v])
                     flat[cells] = marginals[s]
+    if not map_state:
+        flat = _normalise(flat, var_ptr)
     on_local = flat[var_ptr[tables.of_local] + tables.value_of_local]
     feasible = ~solved | np.isfinite(log_z)
     marginals_out = np.where(feasible[local.component], on_local, np.nan)
@@ -282,9 +286,25 @@ def _batches(
         groups.setdefault((dims, rel), []).append(c)
     out = []
     for (dims, rel), comps in groups.items():
-        plan = plan_elimination(dims, rel, max_table)
+        plan = best_plan(dims, rel, max_table)
         out.append((np.array(comps, dtype=np.int64), plan, dims, list(rel)))
     return out
+
+
+def _normalise(log_p: NDArray[np.float64], ptr: NDArray[np.int64]) -> NDArray[np.float64]:
+    """Probabilities from unnormalised log-probabilities, segment by segment (NaN where a
+    segment is all -inf or unsolved)."""
+    if len(log_p) == 0:
+        return log_p
+    starts = ptr[:-1]
+    top = np.maximum.reduceat(np.nan_to_num(log_p, nan=-np.inf), starts)
+    top = np.where(np.isfinite(top), top, 0.0)
+    p = np.exp(log_p - np.repeat(top, np.diff(ptr)))
+    total = np.repeat(np.add.reduceat(p, starts), np.diff(ptr))
+    out: NDArray[np.float64] = np.full(len(p), np.nan)
+    np.divide(p, total, out=out, where=total > 0)
+    # (a sum of weights of a subset can round above the total by an ulp)
+    return np.minimum(out, 1.0)
 
 
 def _gather(
@@ -293,13 +313,16 @@ def _gather(
     comps: NDArray[np.int64],
     scopes: list[tuple[int, ...]],
     dims: tuple[int, ...],
-) -> list[NDArray[np.float64]]:
+) -> tuple[list[NDArray[np.float64]], bool]:
+    """The tables of same-structure components ``comps``, each with a leading batch axis,
+    and whether any entry is -inf."""
     # same structure: each component's tables are one run of values of the same layout
     first = tables.table_ptr[table_start[comps]]
     offsets = tables.table_ptr[table_start[comps[0]] : table_start[comps[0] + 1] + 1] - first[0]
     block = tables.values[first[:, None] + np.arange(int(offsets[-1]))]
     bounds = offsets.tolist()
-    return [
+    shaped = [
         block[:, bounds[j] : bounds[j + 1]].reshape((len(comps), *(dims[u] for u in scope)))
         for j, scope in enumerate(scopes)
     ]
+    return shaped, bool(np.isneginf(block).any())

@@ -9,17 +9,24 @@ table, the product of its variables' numbers of values, is what elimination must
 
 The greedy search stops as soon as every remaining variable's cluster would exceed the
 budget: a component that cannot be eliminated costs no more than the proof that it
-cannot (no variable whose table is over the budget is ever scored).
+cannot (no variable whose table is over the budget is ever scored). Neither greedy rule
+is best everywhere: on a 20 x 14 grid min-fill finds treewidth 20, min-weight 22, and a
+breadth-first sweep 15, but the sweep is worse on chains and trees; :func:`best_plan`
+tries all three when min-fill's tables are large.
 """
 
 from __future__ import annotations
 
 import heapq
 import math
+from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-__all__ = ["EliminationPlan", "plan_elimination"]
+__all__ = ["EliminationPlan", "best_plan", "plan_elimination"]
+
+# Below this many entries in its largest table an order is cheap enough as it is.
+_GOOD_ENOUGH = 1 << 10
 
 
 @dataclass(frozen=True)
@@ -66,10 +73,37 @@ def _fill(v: int, adjacency: list[set[int]]) -> int:
     return missing // 2
 
 
+def _sweep(adjacency: list[set[int]]) -> list[int]:
+    """Breadth-first ranks from a pseudo-peripheral variable (the last one reached by a
+    breadth-first search from the last one reached from variable 0): eliminating in this
+    order sweeps a band across the graph, whose width bounds the clusters (a w x L grid
+    gets about w, where the greedy rules reach 1.5 w)."""
+    n = len(adjacency)
+    rank = [0] * n
+    start = 0
+    for _ in range(2):
+        seen = [False] * n
+        seen[start] = True
+        queue = deque([start])
+        position = 0
+        while queue:
+            v = queue.popleft()
+            rank[v] = position
+            position += 1
+            for u in sorted(adjacency[v]):
+                if not seen[u]:
+                    seen[u] = True
+                    queue.append(u)
+        start = v
+    return rank
+
+
 def plan_elimination(
     dims: Sequence[int],
     scopes: Sequence[tuple[int, ...]],
     max_table: int,
+    *,
+    heuristic: str = "fill",
 ) -> EliminationPlan:
     """A greedy min-fill order over variables ``0..len(dims)-1`` with ``dims[v]`` values
     and tables over ``scopes``, and its clique tree.
@@ -82,6 +116,10 @@ def plan_elimination(
         The variables of each table, sorted.
     max_table
         The largest table (entries) a step may build; above it the plan does not fit.
+    heuristic
+        ``"fill"``: fewest fill-in edges first, ties by table size (min-fill);
+        ``"size"``: smallest table first, ties by fill-in (min-weight);
+        ``"sweep"``: breadth-first from a far variable (a band through the graph).
 
     Examples
     --------
@@ -104,15 +142,23 @@ def plan_elimination(
     for v in range(n):
         adjacency[v].discard(v)
     cap = max_table
+    by_fill = heuristic == "fill"
+    rank = _sweep(adjacency) if heuristic == "sweep" else None
     version = [0] * n
-    heap: list[tuple[float, int, int, int]] = []
+    heap: list[tuple[float, float, int, int]] = []
 
     def push(v: int) -> None:
         version[v] += 1
         size = _table(dims, v, adjacency[v], cap)
         # over the budget now, but a later step may shrink it: kept last, never scored
         fill = _fill(v, adjacency) if size <= cap else math.inf
-        heapq.heappush(heap, (fill, size, v, version[v]))
+        if rank is not None:
+            first, second = float(rank[v]), 0.0
+        elif by_fill:
+            first, second = fill, size
+        else:
+            first, second = (size if size <= cap else math.inf), fill
+        heapq.heappush(heap, (first, second, v, version[v]))
 
     for v in range(n):
         push(v)
@@ -123,12 +169,14 @@ def plan_elimination(
     largest = total = 0
     eliminated = [False] * n
     while len(order) < n:
-        _, size, v, seen = heapq.heappop(heap)
+        _, _, v, seen = heapq.heappop(heap)
         if seen != version[v] or eliminated[v]:
             continue
+        size = _table(dims, v, adjacency[v], cap)
         if size > cap:
-            # every variable left is over the budget: report the least of their tables
-            left = (u for u in range(n) if not eliminated[u])
+            # greedy: every variable left is over the budget, report the least of their
+            # tables; a fixed order: the table of the step it cannot take
+            left = [v] if rank is not None else [u for u in range(n) if not eliminated[u]]
             needed = min(_table(dims, u, adjacency[u], 1 << 62) for u in left)
             return EliminationPlan(fits=False, needed=needed, n_tables=n_tables)
         step = len(order)
@@ -175,3 +223,25 @@ def plan_elimination(
         largest_table=largest,
         total_table=total,
     )
+
+
+def best_plan(
+    dims: Sequence[int], scopes: Sequence[tuple[int, ...]], max_table: int
+) -> EliminationPlan:
+    """The best of the min-fill, min-weight and sweep plans (smallest largest table, then
+    smallest total); the other two are only tried when min-fill's largest table is large
+    or over the budget.
+
+    >>> best_plan([2, 2, 2], [(0, 1), (1, 2)], max_table=16).largest_table
+    4
+    """
+    plan = plan_elimination(dims, scopes, max_table)
+    if plan.fits and plan.largest_table <= _GOOD_ENOUGH:
+        return plan
+    plans = [plan] + [
+        plan_elimination(dims, scopes, max_table, heuristic=h) for h in ("size", "sweep")
+    ]
+    fitting = [p for p in plans if p.fits]
+    if fitting:
+        return min(fitting, key=lambda p: (p.largest_table, p.total_table))
+    return min(plans, key=lambda p: p.needed)
