@@ -66,6 +66,8 @@ def _lse(a: NDArray[np.float64], axes: tuple[int, ...]) -> NDArray[np.float64]:
     """log sum exp over ``axes`` (-inf where every term is -inf)."""
     if not axes:
         return a
+    if len(axes) == 1 and a.size <= _SMALL:
+        return np.logaddexp.reduce(a, axis=axes[0])  # type: ignore[no-any-return]
     if a.size <= _SMALL:
         # one ufunc reduction per axis: no shift, no temporaries (the clusters of chains
         # and trees are a few entries each, and there are thousands of them)
@@ -94,6 +96,8 @@ class _Batch:
         self, table: NDArray[np.float64], scope: tuple[int, ...], cluster: tuple[int, ...]
     ) -> NDArray[np.float64]:
         """``table`` over ``scope`` (a subset of ``cluster``) shaped to broadcast over it."""
+        if len(scope) == len(cluster):
+            return table
         shape = [table.shape[0]] + [self.dims[u] if u in scope else 1 for u in cluster]
         return table.reshape(shape)
 
@@ -131,7 +135,7 @@ def _sum_product(
     """log Z (per component of the batch) and, per step, the unnormalised log-marginal of
     its variable (``certain``: some table holds -inf, a hard factor or a ruled-out value)."""
     tree = _Batch(plan, dims, tables)
-    psi: list[NDArray[np.float64]] = []
+    psi: list[NDArray[np.float64] | None] = []
     messages: list[NDArray[np.float64]] = []
     for step, v in enumerate(plan.order):
         potential = tree.potential(step, scopes, messages, batch)
@@ -149,13 +153,10 @@ def _sum_product(
     marginals: list[NDArray[np.float64]] = [np.zeros(0)] * len(plan.order)
     for step in range(len(plan.order) - 1, -1, -1):
         cluster = plan.clusters[step]
-        down = delta[step]
-        belief = (
-            psi[step]
-            if down is None
-            else psi[step] + tree.expand(down, tree.separators[step], cluster)
-        )
-        psi[step] = np.zeros(0)  # (no longer needed: free it as we go)
+        down, own = delta[step], psi[step]
+        assert own is not None
+        belief = own if down is None else own + tree.expand(down, tree.separators[step], cluster)
+        psi[step] = None  # (no longer needed: free it as we go)
         axis = cluster.index(plan.order[step])
         marginals[step] = _lse(belief, tuple(1 + a for a in range(len(cluster)) if a != axis))
         for child in children[step]:
