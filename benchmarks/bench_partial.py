@@ -108,7 +108,7 @@ def _case(name: str, mln: MLN, test_db: Path, **options: Any) -> dict[str, Any]:
         "solvers": list(d.solvers),
         "roc_auc": roc_auc(labels, result.probabilities),
         "cll": conditional_log_likelihood(labels, result.probabilities),
-        "mug_pour_from": marginals.get("HasAffordance(Mug,PourFrom)"),
+        "coffee_cup_pour_from": marginals.get("HasAffordance(Coffee_cup,PourFrom)"),
         "query_wall_s": {"median": statistics.median(wall), "min": min(wall)},
         "query_cpu_s": {"median": statistics.median(cpu), "min": min(cpu)},
         "warnings": len(d.warnings),
