@@ -293,6 +293,26 @@ def test_a_component_above_the_budget_is_sampled_and_the_diagnostics_say_so() ->
     assert "raise exact_max_table" in str(info.value.hint)
 
 
+def test_why_a_component_is_not_eliminated() -> None:
+    n = 40
+    mln = parse_mln(CHAIN)
+    db = parse_database("".join(f"Next(N{i}, N{i + 1})\n" for i in range(n - 1)))
+    evidence = Evidence.from_databases(mln.signature, [db], query=["P"])
+    # every table fits 4 entries, but not all of them together in 8 x 4
+    result = infer(mln, evidence, query=["P"], exact_max_table=4, samples=100, seed=1)
+    (reason,) = result.diagnostics.solvers
+    assert reason.startswith("sampling: 1 components, as their elimination needs tables of ")
+    assert reason.endswith("entries in all (more than 8 x exact_max_table=4)")
+    assert result.diagnostics.needed_table > 32
+    off = infer(mln, evidence, query=["P"], exact_max_table=0, samples=100, seed=1)
+    assert off.diagnostics.solvers == (
+        "sampling: 1 components, as elimination is off (exact_max_table=0)",
+    )
+    assert off.diagnostics.needed_table == 0
+    with pytest.raises(InferenceError, match=r"and elimination is off \(exact_max_table=0\)"):
+        infer(mln, evidence, query=["P"], method="exact", exact_max_table=0)
+
+
 def test_map_by_max_product_on_a_grid() -> None:
     mln, evidence, _, _ = _grid(5)
     result = infer(mln, evidence, query=["P"], method="map", exact_max_atoms=0)

@@ -17,7 +17,7 @@ from numpy.typing import NDArray
 
 from mlncla.errors import HardConstraintError, InferenceError
 from mlncla.grounding import Components, GroundNetwork
-from mlncla.inference.elimination import TOTAL_TABLES, solve_elimination
+from mlncla.inference.elimination import TOTAL_TABLES, EliminationSolution, solve_elimination
 from mlncla.inference.exact import solve_exact
 from mlncla.inference.subnetwork import LocalNetwork, select_components
 from mlncla.syntax.printer import format_formula
@@ -32,7 +32,8 @@ class ExactPart:
     ``solved`` is per needed component; ``variables`` (global variable indices),
     ``marginals`` and ``map_state`` per solved variable. ``largest_table`` and
     ``treewidth`` are the largest over eliminated components (0 and -1 if none);
-    ``needed_table`` the least table any component left unsolved would need (0 if none).
+    ``needed_table`` the least table any component left unsolved would need (0 if none, or
+    if elimination is off); when only the tables' total is over the budget, that total.
     """
 
     solved: NDArray[np.bool_]
@@ -88,31 +89,28 @@ def solve_exact_part(
     rest = np.flatnonzero(~enumerate_mask)
     largest, treewidth, needed_table = 0, -1, 0
     if len(rest):
-        local = select_components(network, components, needed[rest], weights)
-        result = solve_elimination(local, exact_max_table, map_state=method == "map")
-        if not result.feasible.all():
-            raise _infeasible(network, local, result.feasible)
-        keep = result.solved[local.component]
-        parts.append((local.variables[keep], result.marginals[keep], result.map_state[keep]))
-        solved[rest[result.solved]] = True
-        if result.solved.any():
-            largest = int(result.largest_table[result.solved].max())
-            treewidth = int(result.treewidth[result.solved].max())
-            reasons.append(
-                f"elimination: {int(result.solved.sum()):,} components of more than "
-                f"{exact_max_atoms} unknown atoms (largest table {largest:,} entries, "
-                f"treewidth {treewidth})"
-            )
-        left = ~result.solved
+        left = np.ones(len(rest), dtype=bool)
+        why = f"elimination is off (exact_max_table={exact_max_table})"
+        if exact_max_table > 0:
+            local = select_components(network, components, needed[rest], weights)
+            result = solve_elimination(local, exact_max_table, map_state=method == "map")
+            if not result.feasible.all():
+                raise _infeasible(network, local, result.feasible)
+            keep = result.solved[local.component]
+            parts.append((local.variables[keep], result.marginals[keep], result.map_state[keep]))
+            solved[rest[result.solved]] = True
+            if result.solved.any():
+                largest = int(result.largest_table[result.solved].max())
+                treewidth = int(result.treewidth[result.solved].max())
+                reasons.append(
+                    f"elimination: {int(result.solved.sum()):,} components of more than "
+                    f"{exact_max_atoms} unknown atoms (largest table {largest:,} entries, "
+                    f"treewidth {treewidth})"
+                )
+            left = ~result.solved
+            if left.any():
+                needed_table, why = _why_not(result, left, exact_max_table)
         if left.any():
-            needed_table = int(result.largest_table[left].min())
-            over = result.total_table[left] > TOTAL_TABLES * exact_max_table
-            why = (
-                f"their elimination needs a table of at least {needed_table:,} entries "
-                f"(exact_max_table={exact_max_table:,})"
-                if not over.all()
-                else f"their tables total more than {TOTAL_TABLES} x exact_max_table"
-            )
             if method == "exact":
                 worst = int(sizes[rest[left]].max())
                 raise InferenceError(
@@ -137,6 +135,25 @@ def solve_exact_part(
         treewidth=treewidth,
         needed_table=needed_table,
         reasons=tuple(reasons),
+    )
+
+
+def _why_not(
+    result: EliminationSolution, left: NDArray[np.bool_], exact_max_table: int
+) -> tuple[int, str]:
+    """The least table the unsolved components need, and why they were not eliminated."""
+    tables = result.largest_table[left]
+    too_big = tables > exact_max_table
+    if too_big.any():
+        needed = int(tables[too_big].min())
+        return needed, (
+            f"their elimination needs a table of at least {needed:,} entries "
+            f"(exact_max_table={exact_max_table:,})"
+        )
+    total = int(result.total_table[left].min())
+    return total, (
+        f"their elimination needs tables of {total:,} entries in all (more than "
+        f"{TOTAL_TABLES} x exact_max_table={exact_max_table:,})"
     )
 
 

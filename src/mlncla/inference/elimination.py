@@ -44,10 +44,11 @@ TOTAL_TABLES = 8
 @dataclass(frozen=True, eq=False)
 class EliminationSolution:
     """Per local component: ``solved`` (within the budget), and if so its log partition
-    function, feasibility, largest cluster table and treewidth; per local variable the
-    marginal and (if asked for) the MAP value. Where not solved, ``largest_table`` is the
-    smallest table elimination would have needed (``total_table`` all of them together),
-    the marginals are NaN and ``feasible`` is True."""
+    function (with ``map_state``: the MAP state's log-score instead), feasibility, largest
+    cluster table and treewidth; per local variable the marginal, or the MAP value. Where
+    not solved, ``largest_table`` is the smallest table elimination would have needed
+    (``total_table`` all of them together), the marginals are NaN and ``feasible`` is
+    True."""
 
     solved: NDArray[np.bool_]
     marginals: NDArray[np.float64]
