@@ -1,7 +1,8 @@
 """Exact inference by variable elimination (issue: exact where the structure allows).
 
     python benchmarks/bench_exact.py          # writes benchmarks/results/exact.json
-    python benchmarks/bench_exact.py --quick  # the small instances only
+    python benchmarks/bench_exact.py --quick  # fewer grids and networks
+    python benchmarks/bench_exact.py --large  # also a 5,000-atom chain, a 2,000-atom tree
 
 Families, each with soft and hard clauses: chains, random trees, grids of growing width
 (length 20), and a Bayesian network written as an MLN (burglary / earthquake / alarm /
@@ -251,6 +252,7 @@ def run_case(name: str, mln: MLN, evidence: Evidence, query: list[str]) -> dict[
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--quick", action="store_true", help="small instances only")
+    parser.add_argument("--large", action="store_true", help="add a 5,000 chain, 2,000 tree")
     args = parser.parse_args()
     rng = np.random.default_rng(0)
     # load the samplers' compiled kernels once, so no instance's timing includes it
@@ -258,11 +260,11 @@ def main() -> None:
     for method in ("gibbs", "mcsat"):
         infer(warm_mln, warm_evidence, query=["P"], method=method, samples=10)
     results = []
-    chains = (15, 200, 1000) if args.quick else (15, 200, 1000, 5000)
+    chains = (15, 200, 1000, 5000) if args.large else (15, 200, 1000)
     for n in chains:
         mln, evidence = _evidence(*chain(n, rng), ["P"], ["Next", "Obs", "Stop"])
         results.append(run_case(f"chain-{n}", mln, evidence, ["P"]))
-    for n in (15, 300) if args.quick else (15, 300, 2000):
+    for n in (15, 300, 2000) if args.large else (15, 300):
         mln, evidence = _evidence(*tree(n, rng), ["P"], ["Parent", "Obs", "Lock"])
         results.append(run_case(f"tree-{n}", mln, evidence, ["P"]))
     widths = (2, 4) if args.quick else (2, 4, 6, 8, 10, 12, 14)
