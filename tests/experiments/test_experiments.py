@@ -2,6 +2,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 from pathlib import Path
 
 import pytest
@@ -10,7 +11,9 @@ from mlncla.cli import main
 from mlncla.experiments import run_experiment
 from mlncla.experiments.common import mean_interval
 from mlncla.experiments.constants import ConstantsConfig, constants_run
+from mlncla.experiments.formulas import FormulasConfig
 from mlncla.experiments.runner import run_all
+from mlncla.options import OptionError
 
 
 def _check_schema(results: dict, experiment: str) -> None:  # type: ignore[type-arg]
@@ -64,14 +67,71 @@ def test_constants_smoke_writes_files_and_is_deterministic(tmp_path: Path) -> No
 def test_formulas_and_marginals_smoke(tmp_path: Path) -> None:
     formulas = run_experiment("formulas", preset="smoke", out=tmp_path / "f", progress=False)
     _check_schema(formulas, "formulas")
+    assert formulas["config"]["step_data"] == "known"
     assert sorted(formulas["orders"][0]) == [1, 2, 3, 4, 5]
     assert {r["learner"] for r in formulas["runs"]} >= {"CL-balanced", "batch-discriminative"}
     assert (tmp_path / "f" / "fig3b_formulas.svg").is_file()
+    paired = {(r["learner"], r["step"]): r for r in formulas["paired"]}
+    assert {r["reference"] for r in formulas["paired"]} == {"CL-naive"}
+    assert paired[("CL-balanced", 1)]["n"] == 1 and (tmp_path / "f" / "paired.csv").is_file()
     marginals = run_experiment("marginals", preset="smoke", out=tmp_path / "m", progress=False)
     _check_schema(marginals, "marginals")
     assert all(0.0 <= r["probability"] <= 1.0 for r in marginals["pairs"])
     assert "Camel-Grasp" in {r["pair"] for r in marginals["pair_summary"]}
     assert (tmp_path / "m" / "fig4_marginals.png").is_file()
+    crossing = marginals["crossing_summary"]
+    assert {r["pair"] for r in crossing} == {r["pair"] for r in marginals["pair_summary"]}
+    for name in ("crossing_summary", "volatility_paired", "change_by_step", "pair_volatility"):
+        assert (tmp_path / "m" / f"{name}.csv").is_file(), name
+    # the paper's strategies train step 1 alike, so they start on the same side of 0.5
+    paper = [r for r in crossing if r["learner"] in ("CL-naive", "CL-balanced")]
+    sides = {(r["pair"], r["start_side"], r["runs"]) for r in paper}
+    assert len(sides) == len({(r["pair"], r["start_side"]) for r in paper})
+    assert all(r["same"] + r["later"] + r["earlier"] + r["neither"] == r["runs"] for r in paper)
+
+
+def test_formulas_step_data_known_tells_strategies_apart_and_new_does_not() -> None:
+    from mlncla.experiments.formulas import FormulasConfig, formulas_run
+
+    # run 0 (seed 0): formula order 3-5-4-1-2, 'IsA => IsA' (5) before 'IsA => HasAffordance'
+    base = {"runs": 1, "strategies": ("naive", "conservative"), "baselines": False}
+    known = formulas_run(FormulasConfig(**base, step_data="known"), 0)
+    new = formulas_run(FormulasConfig(**base, step_data="new"), 0)
+    assert known["order"] == new["order"] == [3, 5, 4, 1, 2]
+
+    def at(output: dict, learner: str, step: int) -> dict:  # type: ignore[type-arg]
+        return next(r for r in output["rows"] if r["learner"] == learner and r["step"] == step)
+
+    # known: every earlier category is retrained on its own predicate, and the strategies
+    # reconcile differently
+    assert at(known, "CL-naive", 5)["retrained_templates"] == "1+3+4+5"
+    assert at(known, "CL-naive", 5)["auc"] != at(known, "CL-conservative", 5)["auc"]
+    # new: every strategy gives the same model (0.9801 at step 5, docs/results.md section 2);
+    # the only formulas retrained are the 484 of template 5, when template 1 joins their
+    # category, and retraining leaves their weights exactly where they were
+    for step in range(1, 6):
+        assert at(new, "CL-naive", step)["auc"] == at(new, "CL-conservative", step)["auc"]
+    assert round(at(new, "CL-naive", 5)["auc"], 4) == 0.9801
+    retrained = [r for r in new["rows"] if r["retrained"]]
+    found = {(r["step"], r["formula"], r["retrained"], r["retrained_templates"]) for r in retrained}
+    assert found == {(4, 1, 484, "5")}
+    assert all(r["retrained_max_change"] == 0.0 for r in retrained)
+
+
+def test_step_data_belongs_to_the_formulas_experiment(capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(
+        ValueError, match=r"^step_data is an option of the formulas experiment, not 'constants'"
+    ):
+        run_experiment("constants", preset="smoke", step_data="new", progress=False)
+    with pytest.raises(OptionError, match=r"^FormulasConfig.step_data must be one of 'known', "):
+        FormulasConfig(step_data="old")
+    with pytest.raises(SystemExit):
+        main(["experiment", "constants", "--step-data", "new"])
+    assert "unrecognized arguments: --step-data new" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(["experiment", "formulas", "--step-data", "old"])
+    printed = capsys.readouterr().err
+    assert re.search(r"invalid choice: 'old' \(choose from '?known'?, '?new'?\)", printed)
 
 
 def test_cli_prints_the_table_and_replots(
@@ -85,6 +145,9 @@ def test_cli_prints_the_table_and_replots(
     printed = capsys.readouterr().out
     assert "mean test ROC AUC" in printed and "CL-balanced" in printed
     assert "batch discriminative on all 40 objects" in printed
+    assert "paired AUC difference from CL-naive" in printed
+    assert "mean |dp| from one step to the next" in printed
+    assert "first step across 0.5" in printed and "Camel-Grasp" in printed
     (out / "fig3a_constants.png").unlink()
     assert main(["experiment", "plot", str(out)]) == 0
     assert (out / "fig3a_constants.png").is_file()

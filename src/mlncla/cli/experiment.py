@@ -13,6 +13,7 @@ from mlncla.cli.extras import require
 
 require("matplotlib", extra="plot", command="mlncla experiment")
 
+from mlncla.cli.experiment_tables import marginals_table, paired_table  # noqa: E402
 from mlncla.experiments import (  # noqa: E402
     EXPERIMENTS,
     STUDIES,
@@ -21,6 +22,7 @@ from mlncla.experiments import (  # noqa: E402
     run_study,
 )
 from mlncla.experiments.common import METRICS  # noqa: E402
+from mlncla.experiments.formulas import STEP_DATA  # noqa: E402
 from mlncla.experiments.plots import plot_results  # noqa: E402
 from mlncla.experiments.results import load_results  # noqa: E402
 from mlncla.knowledge import COUNT_MODES, PRIOR_MEANS, STRATEGIES, TRAINING_MODES  # noqa: E402
@@ -90,6 +92,14 @@ def register(commands: Any) -> None:
             help="training modes each strategy runs in: default (its own), category (each "
             "touched category alone, the paper's), joint (together), online (AdaGrad steps)",
         )
+        if name == "formulas":
+            run.add_argument(
+                "--step-data",
+                choices=STEP_DATA,
+                default="known",
+                help="what each step's database holds: every predicate known so far (the "
+                "paper's description) or the new formula's predicates only",
+            )
         run.add_argument("--jobs", type=int, default=1, help="parallel processes (joblib)")
         run.add_argument(
             "--scheduler", default=None, metavar="ADDRESS", help="run on a Dask cluster"
@@ -189,6 +199,7 @@ def _run(args: argparse.Namespace) -> int:
         affordances=args.affordances,
         strategies=args.strategies,
         training=args.training,
+        step_data=getattr(args, "step_data", None),
         jobs=args.jobs,
         scheduler=args.scheduler,
         out=args.out,
@@ -197,6 +208,9 @@ def _run(args: argparse.Namespace) -> int:
     print(f"{args.name} experiment, preset {args.preset}: {runs} runs, {results['dataset']}")
     print("mean test ROC AUC (95% intervals in summary.csv):")
     print(table(results))
+    for extra in (paired_table(results), marginals_table(results)):
+        if extra:
+            print(extra)
     print(f"wall time {results['timings']['total_s']:.1f} s with --jobs {args.jobs}")
     for path in results["files"]:
         print(f"wrote {path}", file=sys.stderr)

@@ -4,16 +4,17 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
-from itertools import pairwise
 from pathlib import Path
 from typing import Any
 
 from mlncla.experiments.common import dataset, run_header, summarise
 from mlncla.experiments.constants import ConstantsConfig, batch_baselines, constants_run
 from mlncla.experiments.formulas import FormulasConfig, formulas_run
+from mlncla.experiments.paired import paired_differences
 from mlncla.experiments.plots import plot_results
 from mlncla.experiments.results import write_results
 from mlncla.experiments.runner import run_all
+from mlncla.experiments.trajectories import marginal_changes
 
 __all__ = ["EXPERIMENTS", "PRESETS", "run_experiment"]
 
@@ -52,6 +53,7 @@ def run_experiment(
     affordances: int = 15,
     strategies: Sequence[str] | None = None,
     training: Sequence[str] = ("default",),
+    step_data: str | None = None,
     jobs: int = 1,
     scheduler: object | None = None,
     out: Path | None = None,
@@ -66,12 +68,18 @@ def run_experiment(
     ``pooled`` (one ROC AUC over all test pairs, the paper's) or ``mauc`` (the mean of the
     per-affordance AUCs); ``affordances`` 15 (the label source) or 14 (Zhu et al.);
     ``strategies`` the cumulative learners (default: all built-in), each run in every
-    mode of ``training`` (``default``: its own; ``category``, ``joint``, ``online``).
+    mode of ``training`` (``default``: its own; ``category``, ``joint``, ``online``);
+    ``step_data`` (formulas only) what each step's database holds: ``known`` (default:
+    every predicate known so far) or ``new`` (the new formula's predicates only).
+
+    The results hold, besides the per-step summary, ``paired``: every learner's AUC minus
+    the first learner's, per step, over the runs (orders) they share; with marginals, how
+    they move (see :func:`~mlncla.experiments.trajectories.marginal_changes`).
 
     Raises
     ------
     ValueError
-        Unknown experiment or preset.
+        Unknown experiment or preset, or ``step_data`` for another experiment than formulas.
     """
     if name not in EXPERIMENTS:
         raise ValueError(f"unknown experiment {name!r} (valid: {', '.join(EXPERIMENTS)})")
@@ -88,6 +96,10 @@ def run_experiment(
         affordances=affordances,
         training=tuple(training),
     )
+    if step_data is not None:
+        if name != "formulas":
+            raise ValueError(f"step_data is an option of the formulas experiment, not {name!r}")
+        options["step_data"] = step_data
     if strategies is not None:
         options["strategies"] = tuple(strategies)
     if runs is not None:
@@ -109,13 +121,11 @@ def run_experiment(
     rows = [row for output in outputs for row in output["rows"]]
     pairs = [row for output in outputs for row in output["pairs"]]
     data = dataset(config.affordances)
+    keys = ["step", "objects_seen"] if name != "formulas" else ["step"]
     results: dict[str, Any] = {
         **run_header(name, preset, config, seed, jobs, scheduler, outputs, rows),
-        "summary": summarise(
-            rows,
-            ["learner", "step", "objects_seen"] if name != "formulas" else ["learner", "step"],
-            "auc",
-        ),
+        "summary": summarise(rows, ["learner", *keys], "auc"),
+        "paired": paired_differences(rows, keys, "auc"),
         "pairs": pairs,
         "pair_summary": summarise(pairs, ["learner", "step", "pair"], "probability")
         if pairs
@@ -127,7 +137,7 @@ def run_experiment(
         ),
     }
     if pairs:
-        results["pair_volatility"] = summarise(_volatility(pairs), ["learner"], "volatility")
+        results.update(marginal_changes(pairs))
     if name != "formulas":
         results["baselines"] = batch_baselines(config.affordances, config.metric)
     results["timings"] = {
@@ -141,26 +151,3 @@ def run_experiment(
             written += plot_results(results, out)
         results["files"] = [str(p) for p in written]
     return results
-
-
-def _volatility(pairs: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """Per run, learner and pair: the mean absolute change of the predicted probability
-    from one step to the next (how erratic a strategy's predictions are)."""
-    series: dict[tuple[Any, ...], list[tuple[int, float]]] = {}
-    for row in pairs:
-        key = (row["run"], row["learner"], row["pair"])
-        series.setdefault(key, []).append((row["step"], row["probability"]))
-    out = []
-    for (run, learner, pair), points in series.items():
-        values = [p for _, p in sorted(points)]
-        changes = [abs(b - a) for a, b in pairwise(values)]
-        if changes:
-            out.append(
-                {
-                    "run": run,
-                    "learner": learner,
-                    "pair": pair,
-                    "volatility": sum(changes) / len(changes),
-                }
-            )
-    return out

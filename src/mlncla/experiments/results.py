@@ -10,7 +10,16 @@ from typing import Any
 
 from mlncla.errors import InputFileError
 
-__all__ = ["load_results", "write_results"]
+__all__ = ["MARGINAL_TABLES", "load_results", "write_results"]
+
+# how the marginals move (experiments.trajectories), one CSV each
+MARGINAL_TABLES = (
+    "pair_volatility",
+    "volatility_by_pair",
+    "volatility_paired",
+    "change_by_step",
+    "crossing_summary",
+)
 
 
 def _csv(path: Path, rows: Sequence[dict[str, Any]]) -> None:
@@ -24,12 +33,13 @@ def _csv(path: Path, rows: Sequence[dict[str, Any]]) -> None:
 
 
 def write_results(folder: Path, results: dict[str, Any]) -> list[Path]:
-    """Write ``results.json``, ``runs.csv``, ``summary.csv`` (and pair, time and memory
-    tables if any)."""
+    """Write ``results.json``, ``runs.csv``, ``summary.csv``, ``paired.csv`` (and pair,
+    marginal-change, time and memory tables if any)."""
     folder.mkdir(parents=True, exist_ok=True)
     written = [folder / "results.json"]
     written[0].write_text(json.dumps(results, indent=1) + "\n")
-    for name in ("runs", "summary", "pairs", "pair_summary", "time_summary", "memory_summary"):
+    tables = ("runs", "summary", "paired", "pairs", "pair_summary", *MARGINAL_TABLES)
+    for name in (*tables, "time_summary", "memory_summary"):
         rows = results.get(name)
         if rows:
             path = folder / f"{name}.csv"
