@@ -134,7 +134,11 @@ def plot_formulas(results: dict[str, Any], folder: Path) -> list[Path]:
             capsize=2,
         )
     axes.set_xticks(range(1, 6))
-    axes.set_xlabel("learning step (one new formula and its predicate's evidence each)")
+    # results written before step_data existed trained on the new predicates only
+    if results["config"].get("step_data", "new") == "known":
+        axes.set_xlabel("learning step (one new formula each; evidence of every known predicate)")
+    else:
+        axes.set_xlabel("learning step (one new formula and its predicates' evidence each)")
     axes.set_ylabel("test ROC AUC (known predicates only)")
     axes.set_title(
         f"Learning new formulas: mean and 95% interval over {results['config']['runs']} "
