@@ -41,6 +41,12 @@ def test_crossing_is_the_first_step_on_another_side_of_one_half() -> None:
     assert found[(1, "A")] == ("above", 2) and found[(1, "B")] == ("above", 3)
     assert found[(1, "C")] == ("above", None)
     assert found[(2, "B")] == ("below", 2)  # crossing up and back counts at the first step
+    residue = [
+        {"run": 0, "learner": "A", "step": k, "pair": "X-Y", "probability": p}
+        for k, p in enumerate([0.5 + 1e-8, 0.5 - 1e-8, 0.5 + 2e-6], start=1)
+    ]
+    (only,) = crossings(residue)
+    assert (only["start_side"], only["crossing"]) == ("at", 3)  # the optimiser's residue is 0.5
 
 
 def test_crossing_summary_compares_run_by_run_with_the_first_learner() -> None:

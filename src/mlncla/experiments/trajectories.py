@@ -14,7 +14,9 @@ after each of the K steps. Two measures, per run, then summarised over runs:
   never does), or neither crosses.
 
 A pair starts *at* 0.5 when nothing the first step taught bears on it: every formula
-that could reach it still has weight 0, and exp(0) / (1 + exp(0)) is 0.5 exactly.
+that could reach it still has weight 0, and exp(0) / (1 + exp(0)) is 0.5 -- or within
+the optimiser's residue of it (weights that should be 0 by symmetry are left at about
+1e-8, moving p by as much): within ``AT_HALF`` of 0.5 counts as at 0.5.
 """
 
 from __future__ import annotations
@@ -26,7 +28,18 @@ from typing import Any
 from mlncla.experiments.common import summarise
 from mlncla.experiments.paired import paired_differences
 
-__all__ = ["crossing_summary", "crossings", "marginal_changes", "step_changes", "volatility"]
+__all__ = [
+    "AT_HALF",
+    "crossing_summary",
+    "crossings",
+    "marginal_changes",
+    "step_changes",
+    "volatility",
+]
+
+# 100 times the largest residue measured (1.3e-8 on the paper preset), a millionth of the
+# probability scale: no decision at threshold 0.5 turns on less.
+AT_HALF = 1e-6
 
 Key = tuple[Any, Any, Any]
 
@@ -40,7 +53,9 @@ def _series(pairs: Iterable[Mapping[str, Any]]) -> dict[Key, list[float]]:
 
 
 def _side(probability: float) -> str:
-    return "below" if probability < 0.5 else "above" if probability > 0.5 else "at"
+    if abs(probability - 0.5) <= AT_HALF:
+        return "at"
+    return "below" if probability < 0.5 else "above"
 
 
 def volatility(pairs: Iterable[Mapping[str, Any]]) -> list[dict[str, Any]]:
@@ -114,9 +129,12 @@ def crossing_summary(
     for row in rows:
         groups.setdefault((row["learner"], row["pair"], row["start_side"]), []).append(row)
     order = {name: i for i, name in enumerate(learners)}
+    pair_order = {name: i for i, name in enumerate(dict.fromkeys(r["pair"] for r in rows))}
+    sides = {"above": 0, "at": 1, "below": 2}
     out = []
     for (learner, pair, side), members in sorted(
-        groups.items(), key=lambda item: (order[item[0][0]], item[0][1], item[0][2])
+        groups.items(),
+        key=lambda item: (order[item[0][0]], pair_order[item[0][1]], sides[item[0][2]]),
     ):
         crossed = [r["crossing"] for r in members if r["crossing"] is not None]
         versus = [
