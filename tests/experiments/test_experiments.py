@@ -217,8 +217,8 @@ def test_mean_interval() -> None:
 def test_formulas_experiment_never_trains_a_category_without_its_query_atoms(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
-    # Every order of the five formulas in which 'IsA => IsA' comes after 'IsA =>
-    # HasAffordance' hands the latter's category a step with IsA atoms only.
+    # With --step-data new, every order of the five formulas in which 'IsA => IsA' comes
+    # after 'IsA => HasAffordance' hands the latter's category a step with IsA atoms only.
     from mlncla.experiments.formulas import FormulasConfig, formulas_run
     from mlncla.knowledge import learner as learner_module
 
@@ -234,7 +234,7 @@ def test_formulas_experiment_never_trains_a_category_without_its_query_atoms(
         return original(knowledge, group, databases, config, strategy, training)
 
     monkeypatch.setattr(learner_module, "_train_categories", spy)
-    config = FormulasConfig(runs=1, strategies=("balanced",), baselines=False)
+    config = FormulasConfig(runs=1, strategies=("balanced",), baselines=False, step_data="new")
     orders = []
     for run in range(4):
         output = formulas_run(config, run)
