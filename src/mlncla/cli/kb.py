@@ -12,10 +12,11 @@ from mlncla.cli.commands import HELP
 from mlncla.cli.options import predicate_list
 from mlncla.inference import explain
 from mlncla.knowledge import COUNT_MODES, PRIOR_MEANS, STRATEGIES, TRAINING_MODES, LearnerConfig
+from mlncla.knowledge.functional import declare_functional
 from mlncla.knowledge.report import report_summary
 from mlncla.store import KnowledgeBase, knowledge_to_json
 from mlncla.syntax import load_database, load_mln, save_mln
-from mlncla.syntax.printer import format_formula
+from mlncla.syntax.printer import format_declaration, format_formula
 
 __all__ = ["register"]
 
@@ -90,6 +91,22 @@ def register(commands: Any) -> None:
         "joint (together, the others fixed) or online (a few AdaGrad steps); default: the "
         "strategy's own (laplace, laplace-full: joint; online: online; the others: category)",
     )
+    init.add_argument(
+        "--db",
+        type=Path,
+        action="append",
+        default=[],
+        metavar="TRAIN.db",
+        help="initial evidence, learned as step 1 (and what --functional auto looks at)",
+    )
+    init.add_argument(
+        "--functional",
+        default="none",
+        metavar="P,Q|auto|none",
+        help="properties with exactly one value per object, declared '!' (their last "
+        "argument): named, or auto: those every object of the initial evidence (--db) has "
+        "exactly one value of; none (default): the declarations as the MLN writes them",
+    )
     init.set_defaults(run=_init)
 
     learn = sub.add_parser("learn", help="one learning step: new formulas, evidence or both")
@@ -130,6 +147,11 @@ def register(commands: Any) -> None:
 
 def _init(args: argparse.Namespace) -> int:
     mln = load_mln(args.mln)
+    databases = [load_database(path) for path in args.db]
+    spec = args.functional.strip()
+    mln = declare_functional(
+        mln, spec if spec.lower() in ("auto", "none") else predicate_list(spec), databases
+    )
     config = LearnerConfig(
         strategy=args.strategy,
         query=tuple(args.query),
@@ -144,10 +166,18 @@ def _init(args: argparse.Namespace) -> int:
     )
     with KnowledgeBase.create(args.kb, mln, config) as kb:
         knowledge = kb.knowledge()
+        functional = [
+            format_declaration(p) for p in mln.signature.predicates if p.block is not None
+        ]
         print(
             f"created {args.kb}: {len(knowledge.categories)} categories, "
-            f"{knowledge.triplet_count():,} formulas; {config.describe()}"
+            f"{knowledge.triplet_count():,} formulas; {config.describe()}; "
+            f"functional: {', '.join(functional) or 'none'}"
         )
+        if databases:
+            inputs = {str(p): p.read_text(encoding="utf-8") for p in args.db}
+            report = kb.learn(None, databases, inputs=inputs)
+            print(f"step {report['step']}: {report_summary(report)}")
     return 0
 
 
@@ -195,7 +225,7 @@ def _show(args: argparse.Namespace) -> int:
     print(f"learning: {config.describe()}")
     print(f"predicates ({len(knowledge.signature.predicates)}):")
     for p in knowledge.signature.predicates:
-        print(f"  {p.name}({', '.join(p.domains)})")
+        print(f"  {format_declaration(p)}{'  (functional)' if p.block is not None else ''}")
     print(f"domains ({len(knowledge.signature.domains)}):")
     for d in knowledge.signature.domains:
         print(f"  {d.name:<16} {len(d):>6,} constants")

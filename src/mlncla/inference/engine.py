@@ -33,6 +33,7 @@ from mlncla.grounding import (
     ground,
 )
 from mlncla.inference.algorithms import ALGORITHMS, LocalSolution, SamplerOptions
+from mlncla.inference.assumptions import assumption_warnings
 from mlncla.inference.chains import per_chain_samples
 from mlncla.inference.exact import solve_exact
 from mlncla.inference.queries import resolve_query
@@ -201,7 +202,9 @@ def infer(
             log_odds[local.variables] = np.log(solution.marginals) - np.log1p(-solution.marginals)
     sampled = needed[~exact_mask]
     groups = _sampler_groups(options.method, network, components, sampled, w)
-    given = resolved.given_warnings(network.evidence)
+    given = resolved.given_warnings(network.evidence) + assumption_warnings(
+        mln, evidence, query_atoms
+    )
     for message in given:
         logger.info(message)
     warnings: list[str] = []

@@ -63,12 +63,18 @@ def _merge_signatures(base: Signature, extra: Signature) -> Signature:
     for decl in extra.predicates:
         if merged.has_predicate(decl.name):
             previous = merged.predicate(decl.name)
-            if (previous.domains, previous.block) != (decl.domains, decl.block):
+            if previous.domains == decl.domains and previous.function == decl.function:
+                # Only the '!' may change (a property found functional, or no longer):
+                # the step's report records it.
+                if previous.block != decl.block:
+                    merged = merged.with_predicate(decl)
+            else:
                 raise DeclarationError(
                     f"predicate '{decl.name}' is declared as {format_declaration(decl)} here "
                     f"but as {format_declaration(previous)} in the knowledge base",
                     span=decl.span,
-                    hint="a predicate keeps its declaration; use a new name for a new relation",
+                    hint="a predicate keeps its argument types (only its '!' may change); use "
+                    "a new name for a new relation",
                 )
         else:
             merged = merged.with_predicate(decl)

@@ -47,6 +47,7 @@ from mlncla.errors import MlnclaError
 from mlncla.inference import InferenceResult, infer
 from mlncla.knowledge.counts import COUNT_MODES, evidence_counts
 from mlncla.knowledge.elements import StepElements, step_elements, working_signature
+from mlncla.knowledge.functional import block_changes, check_step_blocks
 from mlncla.knowledge.knowledge_list import (
     FormulaKey,
     KnowledgeList,
@@ -223,6 +224,7 @@ def learning_step(
     strategy = config.strategy_object
     known_templates = frozenset(text for c in knowledge.categories for text in c.texts)
     elements = step_elements(knowledge.signature, mln, databases, known_templates)
+    check_step_blocks(elements.signature, databases)
     before = {index: c for c in knowledge.categories for index in [c.index]}
     grown = knowledge.with_signature(elements.signature)
     new_templates = list(mln.templates) if mln is not None else []
@@ -302,6 +304,7 @@ def learning_step(
         methods=methods,
         formulas=_changes(knowledge, result, touched, trained, decisions),
         clauses_added=clauses,
+        declarations_changed=block_changes(knowledge.signature, elements.signature),
         wall_time=time.perf_counter() - started,
     )
     return result, report

@@ -36,6 +36,8 @@ class StepReport:
     categories_untrained: tuple[int, ...] = ()
     formulas: tuple[FormulaChange, ...] = ()
     clauses_added: tuple[str, ...] = ()
+    # "P(a, b) -> P(a, b!)" per predicate whose '!' (functional block) the step changed
+    declarations_changed: tuple[str, ...] = ()
     wall_time: float = 0.0
     inputs: dict[str, str] = field(default_factory=dict)  # name -> sha256 of the input text
 
@@ -50,6 +52,7 @@ class StepReport:
         data["categories_created"] = list(self.categories_created)
         data["categories_untrained"] = list(self.categories_untrained)
         data["clauses_added"] = list(self.clauses_added)
+        data["declarations_changed"] = list(self.declarations_changed)
         return data
 
     def summary(self) -> str:
@@ -85,5 +88,7 @@ def report_summary(report: Mapping[str, Any]) -> str:
         parts.append(f"merged {merged}")
     if report["clauses_added"]:
         parts.append(f"{len(report['clauses_added'])} clauses added")
+    if report.get("declarations_changed"):
+        parts.append(f"declarations changed: {', '.join(report['declarations_changed'])}")
     parts.append(f"{report['wall_time'] * 1000:.0f} ms")
     return "; ".join(parts)

@@ -120,6 +120,12 @@ class _Builder:
     signature: Signature = field(default_factory=Signature)
     templates: list[FormulaTemplate] = field(default_factory=list)
     including: list[Path] = field(default_factory=list)
+    # Predicates of the signature given to the parser (a knowledge base's): the text may
+    # declare one again with another '!' (a step making a property functional, or not).
+    inherited: set[str] = field(default_factory=set)
+
+    def __post_init__(self) -> None:
+        self.inherited = {p.name for p in self.signature.predicates}
 
     def run(self, source: SourceText, directory: Path | None) -> None:
         # An explicit stack of open files, not recursion: include chains of any depth up
@@ -250,6 +256,11 @@ class _Builder:
     def declare(self, decl: PredicateDecl) -> None:
         if self.signature.has_predicate(decl.name):
             old = self.signature.predicate(decl.name)
+            redeclared = decl.name in self.inherited
+            self.inherited.discard(decl.name)
+            if redeclared and (old.domains, old.function) == (decl.domains, decl.function):
+                self.signature = self.signature.with_predicate(decl)
+                return
             if (old.domains, old.block, old.function) != (decl.domains, decl.block, decl.function):
                 where = f" at {old.span}" if old.span is not None else ""
                 raise DeclarationError(
