@@ -121,6 +121,22 @@ def register(commands: Any) -> None:
     query.add_argument("-e", "--evidence", type=Path, action="append", required=True)
     query.add_argument("-q", "--query", type=predicate_list, default=None, metavar="PRED[,PRED]")
     query.add_argument("--explain", action="append", default=[], metavar="ATOM")
+    query.add_argument(
+        "--closed-world",
+        type=predicate_list,
+        action="extend",
+        default=[],
+        metavar="PRED[,PRED]",
+        help="evidence predicates whose unlisted atoms are false (absent means false)",
+    )
+    query.add_argument(
+        "--open-world",
+        type=predicate_list,
+        action="extend",
+        default=[],
+        metavar="PRED[,PRED]",
+        help="evidence predicates whose unlisted atoms are unknown and summed over",
+    )
     query.add_argument("-o", "--output", type=Path, default=None)
     query.set_defaults(run=_query)
 
@@ -202,12 +218,19 @@ def _query(args: argparse.Namespace) -> int:
     with KnowledgeBase.open(args.kb) as kb:
         learner = kb.learner()
         databases = [load_database(path) for path in args.evidence]
-        result = learner.query(databases, query=args.query)
+        result = learner.query(
+            databases,
+            query=args.query,
+            closed_world=args.closed_world,
+            open_world=args.open_world,
+        )
     text = result.format_result()
     if args.output is not None:
         args.output.write_text(text)
     else:
         sys.stdout.write(text)
+    for warning in result.diagnostics.warnings:
+        print(f"warning: {warning}", file=sys.stderr)
     for atom in args.explain:
         print(explain(result, atom.replace(" ", "")).format(), file=sys.stderr)
     return 0

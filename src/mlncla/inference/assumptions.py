@@ -116,7 +116,9 @@ def _links(mln: MLN, query: frozenset[str]) -> set[tuple[str, int, str, int]]:
     return found
 
 
-def _arguments(evidence: Evidence, atom_ids: NDArray[np.int64], predicate: str) -> list[NDArray]:
+def _arguments(
+    evidence: Evidence, atom_ids: NDArray[np.int64], predicate: str
+) -> list[NDArray[np.intp]]:
     """Per argument, the constant positions of ``atom_ids`` (all of ``predicate``)."""
     index = evidence.index
     local = atom_ids - index.offsets[predicate]

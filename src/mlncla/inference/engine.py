@@ -279,6 +279,7 @@ def infer(
         components=components,
         weights=w,
         log_odds=None if is_map else log_odds[query_vars],
+        variable_probabilities=None if is_map else probability,
     )
 
 

@@ -9,7 +9,9 @@ of the affordance MLN is), the contributions add up exactly to the log-odds of a
 log P(a) / (1 - P(a)) = sum_f c_f. Otherwise the other atoms are held at the MAP state (or
 at their rounded marginals): the terms then add up to the log-odds of a *given* those
 values, which the marginal averages over the other atoms' uncertainty, so the two are
-reported side by side (``exact`` is False). The marginal's log-odds come from the result's
+reported side by side (``exact`` is False). The component's unknown atoms that are not
+queried (an object's unobserved weight) are listed with their marginals: the answer is
+averaged over them. The marginal's log-odds come from the result's
 ``log_odds`` (accurate where the probability rounds to 0 or 1), never from a rounded P.
 """
 
@@ -50,6 +52,9 @@ class Explanation:
     exact: bool
     terms: tuple[ExplanationTerm, ...]
     held: str = "their rounded marginals"  # what the other atoms were held at
+    # Unknown atoms of the component that are not queried (unobserved property values)
+    # with their marginals: the answer is averaged over them.
+    averaged: tuple[tuple[str, float], ...] = ()
 
     @property
     def terms_log_odds(self) -> float:
@@ -71,6 +76,12 @@ class Explanation:
                 f"held at {self.held}"
             )
         lines = [f"{self.atom}: P = {shown_p} (log-odds {self.log_odds:+.3f}{relation})"]
+        if self.averaged:
+            values = ", ".join(f"{name} {p:.3g}" for name, p in self.averaged)
+            lines.append(
+                f"  averaged over {len(self.averaged)} unobserved atom"
+                f"{'' if len(self.averaged) == 1 else 's'} (their probabilities): {values}"
+            )
         if not self.terms:
             lines.append("  no ground formula touches it given the evidence")
         shown = [t for t in self.terms if t.hard or t.contribution != 0]
@@ -115,6 +126,16 @@ def explain(result: InferenceResult, atom: str) -> Explanation:
         held[result.atoms] = result.state
     else:
         held[result.atoms] = (result.probabilities >= 0.5).astype(np.int8)
+    others = components.variables[components.variables_of(component)]
+    others = others[~np.isin(others, result.atoms)]
+    marginals = result.variable_probabilities
+    averaged: tuple[tuple[str, float], ...] = ()
+    if len(others) and marginals is not None and result.state is None:
+        p_others = marginals[components.variable_of(others)]
+        held[others] = (p_others >= 0.5).astype(np.int8)
+        _hold_blocks(network, held, others, p_others)
+        names_others = result.index.format_atoms(others)
+        averaged = tuple(zip(names_others, p_others.tolist(), strict=True))
     held[unknown & (held == -1)] = 0
     literal_factor = network.literal_factor()
     factors = np.unique(literal_factor[network.literal_atom == atom_id])
@@ -144,7 +165,31 @@ def explain(result: InferenceResult, atom: str) -> Explanation:
                 float(np.log(p) - np.log1p(-p)) if 0 < p < 1 else float(np.sign(p - 0.5) * np.inf)
             )
     held_at = "the MAP state" if result.state is not None else "their rounded marginals"
-    return Explanation(atom, p, log_odds, alone and result.state is None, tuple(terms), held_at)
+    if averaged:
+        held_at += " (a block at its most probable value)"
+    return Explanation(
+        atom, p, log_odds, alone and result.state is None, tuple(terms), held_at, averaged
+    )
+
+
+def _hold_blocks(
+    network: GroundNetwork,
+    held: NDArray[np.int8],
+    atoms: NDArray[np.int64],
+    probabilities: NDArray[np.float64],
+) -> None:
+    """Hold each exactly-one block among ``atoms`` at its most probable value (rounded
+    marginals could leave it with none true, a world the block rules out)."""
+    ptr, members = network.block_ptr, network.block_atoms
+    for b in range(len(ptr) - 1):
+        block = members[ptr[b] : ptr[b + 1]]
+        inside = np.isin(block, atoms)
+        if not inside.any():
+            continue
+        chosen = block[inside]
+        p = probabilities[np.searchsorted(atoms, chosen)]
+        held[chosen] = 0
+        held[chosen[int(np.argmax(p))]] = 1
 
 
 def _factor_true(network: GroundNetwork, factor: int, values: NDArray[np.int8]) -> bool:

@@ -96,6 +96,7 @@ class InferenceResult:
 
     ``log_odds`` holds log P / (1 - P) of each marginal, computed without rounding: a
     marginal of 1 - 1e-20 is stored as 1.0 in ``probabilities`` but as 46.05 here.
+    ``variable_probabilities`` holds the marginals of the other unknown atoms too.
     """
 
     index: AtomIndex
@@ -108,6 +109,9 @@ class InferenceResult:
     components: Components
     weights: NDArray[np.float64]
     log_odds: NDArray[np.float64] | None = None
+    # Marginal of every unknown atom of the solved components (``components.variables``
+    # order; NaN where not solved): what an answer averaged over besides the query.
+    variable_probabilities: NDArray[np.float64] | None = None
 
     def __repr__(self) -> str:
         d = self.diagnostics

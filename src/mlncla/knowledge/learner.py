@@ -45,6 +45,7 @@ from numpy.typing import NDArray
 
 from mlncla.errors import MlnclaError
 from mlncla.inference import InferenceResult, infer
+from mlncla.inference.assumptions import check_world_options
 from mlncla.knowledge.counts import COUNT_MODES, evidence_counts
 from mlncla.knowledge.elements import StepElements, step_elements, working_signature
 from mlncla.knowledge.functional import block_changes, check_step_blocks
@@ -582,19 +583,46 @@ class CumulativeLearner:
         evidence: Evidence | Database | Sequence[Database],
         *,
         query: Sequence[str] | None = None,
+        closed_world: Sequence[str] = (),
+        open_world: Sequence[str] = (),
         **options: object,
     ) -> InferenceResult:
         """Marginals of the query predicates given ``evidence`` (exact where possible).
 
         Only the evidence's own objects are grounded (open domains keep just the
         constants formulas mention), as Alchemy does with a model that declares none.
+        ``closed_world`` / ``open_world`` override the world assumption of evidence
+        predicates (see :mod:`mlncla.inference.assumptions`); the result's
+        ``diagnostics.warnings`` say which was taken where an object lacks a property.
+
+        Raises
+        ------
+        UndeclaredPredicateError, SemanticError
+            An unknown predicate (with the closest name), a closed query predicate, or
+            one both open and closed.
         """
         names = list(query or self.config.query)
         if not names:
             raise MlnclaError("no query predicates", hint="pass query=[...] or configure them")
         mln = self._query_mln()
+        check_world_options(mln.signature, names, closed_world, open_world)
         if isinstance(evidence, Database):
             evidence = [evidence]
         if isinstance(evidence, Evidence):  # its world settings, over the model's signature
-            evidence = evidence.rebuilt(mln.signature, names)
+            wanted = evidence.query | frozenset(names)
+            evidence = Evidence.from_databases(
+                mln.signature,
+                evidence.databases,
+                query=wanted,
+                open_world=(evidence.open_world - wanted - set(closed_world)) | set(open_world),
+                closed_world=(evidence.closed_world - wanted - set(open_world)) | set(closed_world),
+            )
+        elif closed_world or open_world:
+            evidence = Evidence.from_databases(
+                mln.signature,
+                list(evidence),
+                query=names,
+                open_world=open_world,
+                closed_world=closed_world,
+            )
         return infer(mln, evidence, query=names, **options)  # type: ignore[arg-type]

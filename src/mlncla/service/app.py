@@ -57,7 +57,7 @@ from mlncla.service.schemas import (
 )
 from mlncla.store import KnowledgeBase, StoreOptions, knowledge_to_json
 from mlncla.syntax import format_mln
-from mlncla.syntax.printer import format_formula
+from mlncla.syntax.printer import format_declaration, format_formula
 from mlncla.version import __version__
 
 __all__ = ["RequestTooLargeError", "ServiceOptions", "create_app"]
@@ -289,7 +289,14 @@ def create_app(path: str | Path, options: ServiceOptions | None = None) -> FastA
             database = parse_evidence(request.evidence, request.evidence_name)
             learner = learner_at(step, knowledge)
             seed = {} if request.seed is None else {"seed": request.seed}
-            result = learner.query([database], query=request.query, method=request.method, **seed)
+            result = learner.query(
+                [database],
+                query=request.query,
+                method=request.method,
+                closed_world=request.closed_world or (),
+                open_world=request.open_world or (),
+                **seed,
+            )
             explanations = [_explanation(result, atom) for atom in request.explain]
             answer = QueryResponse(
                 step=step,
@@ -298,6 +305,7 @@ def create_app(path: str | Path, options: ServiceOptions | None = None) -> FastA
                 marginals=result.marginals(),
                 explanations=explanations,
                 wall_time=time.perf_counter() - started,
+                warnings=list(result.diagnostics.warnings),
             )
             if options.query_cache and (answer.exact or request.seed is not None):
                 with cache_lock:  # before the next waiting query looks
@@ -313,7 +321,7 @@ def create_app(path: str | Path, options: ServiceOptions | None = None) -> FastA
         return KnowledgeSummary(
             step=number,
             strategy=kb.config.strategy,
-            predicates=[f"{p.name}({', '.join(p.domains)})" for p in current.signature.predicates],
+            predicates=[format_declaration(p) for p in current.signature.predicates],
             domains={d.name: list(d.constants) for d in current.signature.domains},
             categories=[
                 CategoryInfo(
@@ -421,7 +429,8 @@ def _summary(report: dict[str, Any]) -> dict[str, Any]:
 
 def _query_key(request: QueryRequest) -> tuple[Any, ...]:
     names = None if request.query is None else tuple(request.query)
-    return (names, tuple(request.explain), request.method, request.seed)
+    worlds = (tuple(request.closed_world or ()), tuple(request.open_world or ()))
+    return (names, tuple(request.explain), request.method, request.seed, *worlds)
 
 
 def _explanation(result: Any, atom: str) -> ExplanationBody:

@@ -60,6 +60,12 @@ class QueryRequest(_Request):
     explain: list[str] = Field(default_factory=list, description="atoms to explain")
     method: Literal["auto", "exact", "mcsat", "gibbs", "map"] = "auto"
     seed: int | None = Field(None, description="for the sampling methods")
+    closed_world: list[str] | None = Field(
+        None, description="evidence predicates whose unlisted atoms are false"
+    )
+    open_world: list[str] | None = Field(
+        None, description="evidence predicates whose unlisted atoms are unknown (summed over)"
+    )
 
 
 class ExplanationTerm(BaseModel):
@@ -87,6 +93,11 @@ class QueryResponse(BaseModel):
     wall_time: float = Field(description="seconds the server spent computing the answer")
     cached: bool = Field(
         default=False, description="answered from the per-step cache of deterministic answers"
+    )
+    warnings: list[str] = Field(
+        default_factory=list,
+        description="assumptions taken (e.g. objects without a property atom) and sampling "
+        "problems",
     )
 
 

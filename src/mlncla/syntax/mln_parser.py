@@ -272,6 +272,23 @@ class _Builder:
             return
         self.signature = self.signature.with_predicate(decl)
 
+    def _undoes_block(self, body: Atom) -> bool:
+        """``Shape(object, shape)`` in a step's text, for a ``Shape(object, shape!)`` of
+        the given signature: the declaration again without its '!', not a unit formula
+        (its variables are spelled as the argument types, as a declaration is)."""
+        if body.predicate not in self.inherited:
+            return False
+        old = self.signature.predicate(body.predicate)
+        return (
+            old.block is not None
+            and not old.function
+            and len(body.args) == old.arity
+            and all(
+                isinstance(term, Variable) and not term.plus and term.name == domain
+                for term, domain in zip(body.args, old.domains, strict=True)
+            )
+        )
+
     # -- formulas ------------------------------------------------------------------------
     def formula(self, statement: FormulaStatement) -> None:
         body = statement.body
@@ -293,7 +310,7 @@ class _Builder:
             and not body.predicate.startswith(STAR)
             and statement.weight is None
             and not statement.hard
-            and not self.signature.has_predicate(body.predicate)
+            and (not self.signature.has_predicate(body.predicate) or self._undoes_block(body))
         ):
             self.predicate_declaration(statement, body)
             return
