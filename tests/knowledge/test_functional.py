@@ -130,7 +130,10 @@ def test_block_violations_name_the_atoms(text: str, message: str) -> None:
 
 
 def _files(path: Path) -> dict[str, bytes]:
-    return {p.name: p.read_bytes() for p in sorted(path.parent.glob(path.name + "*"))}
+    """The KB and its write-ahead log (the -shm index changes on reads, by design)."""
+    return {
+        p.name: p.read_bytes() for p in path.parent.glob(path.name + "*") if "-shm" not in p.name
+    }
 
 
 def test_a_block_violating_step_changes_nothing(
