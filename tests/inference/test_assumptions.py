@@ -187,3 +187,22 @@ def test_learned_affordance_model_warns_about_weight_and_size(
         (warning,) = [w for w in warnings if f"no {predicate} atom" in w]
         assert warning.startswith("22 queried objects (Banjo, Bench, Bowl, Broom, Camel, Cat, ...)")
         assert f"{predicate} is open world" in warning
+
+
+@pytest.mark.parametrize(
+    ("functional", "world", "taken"),
+    [(True, "functional", "a functional block"), (False, "closed", "closed world")],
+)
+def test_objects_seen_with_and_without_the_property(
+    functional: bool, world: str, taken: str
+) -> None:
+    """Box has its shape, Cup has none: a '!' block leaves Cup's shape unknown (averaged
+    over), a plain predicate in the evidence is closed world (Cup has no shape)."""
+    text = EVIDENCE + "Shape(Box, Round)\nColor(Box, Red)\n"
+    result = _learner(functional).query(parse_database(text))
+    expected = _brute_force(world)["Aff(Cup,Throw)"]
+    assert result.probability("Aff(Cup,Throw)") == pytest.approx(expected, abs=1e-12)
+    box = 1 / (1 + math.exp(-W_ROUND))  # Round given: only its formula depends on Aff
+    assert result.probability("Aff(Box,Throw)") == pytest.approx(box, abs=1e-12)
+    (warning,) = result.diagnostics.warnings
+    assert warning.startswith(f"1 queried object (Cup) has no Shape atom; Shape is {taken}")

@@ -5,7 +5,9 @@ an evidence state is one int8 array over those ids, with 1 = true, 0 = false, -1
 
 World assumption (Alchemy's): a predicate that occurs in any evidence database is closed
 world (atoms not listed are false) unless it is a query predicate or declared open; every
-other predicate is open (unlisted atoms unknown). ``?P(A)`` marks one atom unknown.
+other predicate is open (unlisted atoms unknown). ``?P(A)`` marks one atom unknown. A
+predicate with a ``!`` block is closed only when asked (``closed_world``): otherwise a
+block with a listed true atom is settled and one without stays unknown (functional).
 """
 
 from __future__ import annotations
@@ -268,11 +270,19 @@ class Evidence:
         index = AtomIndex(signature)
 
         in_evidence = {lit.predicate for db in databases for lit in db.literals}
+        # A '!' predicate is not closed by default: a block the evidence gives a value
+        # is settled when grounding (its other atoms false), one it gives none stays
+        # unknown, averaged over its values (a property not observed, not absent).
         closed = frozenset(
-            name
-            for name in (p.name for p in signature.predicates)
-            if name in closed_set
-            or (name in in_evidence and name not in query_set and name not in open_set)
+            p.name
+            for p in signature.predicates
+            if p.name in closed_set
+            or (
+                p.name in in_evidence
+                and p.name not in query_set
+                and p.name not in open_set
+                and p.block is None
+            )
         )
         values = np.full(index.size, Truth.UNKNOWN, dtype=np.int8)
         for name in closed:
