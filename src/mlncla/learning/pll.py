@@ -27,6 +27,13 @@ from scipy.special import expit
 
 from mlncla.errors import HardConstraintError, MlnclaError
 from mlncla.grounding import GroundNetwork, ground
+from mlncla.learning.block_pll import (
+    block_atoms,
+    block_rows,
+    grouped_hessian,
+    grouped_hessian_vector,
+    grouped_value,
+)
 from mlncla.logic.formula import Constant
 from mlncla.logic.transform import substitute
 from mlncla.model.evidence import Evidence
@@ -273,8 +280,12 @@ def _csr(pieces: Pieces, shape: tuple[int, int]) -> csr_matrix:
 
 @dataclass(frozen=True, eq=False)
 class PseudoLikelihood:
-    delta: csr_matrix  # atoms x formulas
+    """The (weighted) PLL objective; with ``!`` blocks its rows are grouped (see
+    :mod:`mlncla.learning.block_pll`: ``group_starts`` holds each group's first row)."""
+
+    delta: csr_matrix  # atoms (or block alternatives) x formulas
     atom_weight: NDArray[np.float64]
+    group_starts: NDArray[np.int64] | None = None
 
     @classmethod
     def from_worlds(
@@ -289,12 +300,14 @@ class PseudoLikelihood:
             raise MlnclaError(
                 f"unknown PLL weighting {weighting!r} (valid: {', '.join(WEIGHTINGS)})"
             )
-        matrices, weights = [], []
+        matrices, weights, starts = [], [], []
         n_formulas = len(mln)
+        grouped = False
         for world in worlds:
             pieces, pinned = _flip_pieces(mln, world)
             index = world.index
             modelled = predicates or [p.name for p in world.signature.predicates]
+            blocks = block_atoms(mln, world, modelled)
             keep = np.zeros(index.size, dtype=bool)
             per_atom = np.zeros(index.size)
             for name in modelled:
@@ -305,36 +318,65 @@ class PseudoLikelihood:
                 else:
                     per_atom[span.start : span.stop] = 1.0
             keep &= ~pinned
-            rows = np.flatnonzero(keep)
+            in_block = np.zeros(index.size, dtype=bool)
+            for ids in blocks:
+                in_block[ids.ravel()] = True
+            rows = np.flatnonzero(keep | in_block)
             row_of_atom = np.full(index.size, -1, dtype=np.int32)
             row_of_atom[rows] = np.arange(len(rows), dtype=np.int32)
             for k, (atom, formula, delta) in enumerate(pieces):
                 row = row_of_atom[atom]
                 mask = row >= 0
                 pieces[k] = (row[mask], formula[mask], delta[mask])
-            matrices.append(_csr(pieces, (len(rows), n_formulas)))
+            matrix = _csr(pieces, (len(rows), n_formulas))
             del pieces
-            weights.append(per_atom[rows])
+            if not blocks:
+                matrices.append(matrix)
+                weights.append(per_atom[rows])
+                starts.append(np.arange(len(rows), dtype=np.int64))
+                continue
+            grouped = True
+            plain = rows[keep[rows] & ~in_block[rows]]
+            alternatives, owner, _ = block_rows(
+                matrix, row_of_atom.astype(np.int64), blocks, world, pinned
+            )
+            block_weight = np.concatenate([per_atom[ids].sum(axis=1) for ids in blocks])
+            matrices.append(vstack([matrix[row_of_atom[plain]], alternatives]).tocsr())
+            weights.append(np.concatenate((per_atom[plain], block_weight[owner])))
+            first = np.flatnonzero(np.diff(owner, prepend=-1)) if len(owner) else owner
+            starts.append(np.concatenate((np.arange(len(plain)), len(plain) + first)))
         delta = matrices[0] if len(matrices) == 1 else vstack(matrices).tocsr()
-        return cls(delta, np.concatenate(weights))
+        if not grouped:
+            return cls(delta, np.concatenate(weights))
+        offsets = np.cumsum([0] + [m.shape[0] for m in matrices[:-1]])
+        group_starts = np.concatenate([s + o for s, o in zip(starts, offsets, strict=True)])
+        return cls(delta, np.concatenate(weights), group_starts.astype(np.int64))
 
     def value_and_gradient(self, w: NDArray[np.float64]) -> tuple[float, NDArray[np.float64]]:
+        if self.group_starts is not None:
+            return grouped_value(self.delta, self.atom_weight, self.group_starts, w)
         z = self.delta @ w
         value = -float(np.dot(self.atom_weight, softplus(z)))
         # delta.T is a CSC view of the same arrays: no transposed copy is kept.
         return value, -(self.delta.T @ (self.atom_weight * expit(z)))
 
     def hessian_vector(self, w: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]:
+        if self.group_starts is not None:
+            return grouped_hessian_vector(self.delta, self.atom_weight, self.group_starts, w, v)
         s = expit(self.delta @ w)
         hv = self.delta.T @ (self.atom_weight * s * (1 - s) * (self.delta @ v))
         return -np.asarray(hv, dtype=np.float64)
 
     def hessian_matrix(self, w: NDArray[np.float64]) -> NDArray[np.float64]:
+        if self.group_starts is not None:
+            return grouped_hessian(self.delta, self.atom_weight, self.group_starts, w)[0]
         s = expit(self.delta @ w)
         weighted = self.delta.multiply((self.atom_weight * s * (1 - s))[:, None]).tocsr()
         return -np.asarray((self.delta.T @ weighted).toarray(), dtype=np.float64)
 
     def hessian_diagonal(self, w: NDArray[np.float64]) -> NDArray[np.float64]:
+        if self.group_starts is not None:
+            return grouped_hessian(self.delta, self.atom_weight, self.group_starts, w)[1]
         s = expit(self.delta @ w)
         squared = csr_matrix(
             (self.delta.data**2, self.delta.indices, self.delta.indptr), shape=self.delta.shape
