@@ -4,6 +4,7 @@ warnings that name them."""
 from __future__ import annotations
 
 import itertools
+import json
 import math
 from pathlib import Path
 
@@ -206,3 +207,35 @@ def test_objects_seen_with_and_without_the_property(
     assert result.probability("Aff(Box,Throw)") == pytest.approx(box, abs=1e-12)
     (warning,) = result.diagnostics.warnings
     assert warning.startswith(f"1 queried object (Cup) has no Shape atom; Shape is {taken}")
+
+
+def test_infer_cli_world_option_errors(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    model, evidence = tmp_path / "m.mln", tmp_path / "e.db"
+    model.write_text(MODEL)
+    evidence.write_text(EVIDENCE)
+    base = ["infer", str(model), "-e", str(evidence), "-q", "Aff"]
+    assert main([*base, "-cw", "Shape", "-ow", "Shape"]) == 1
+    assert "'Shape' is given as both closed world and open world" in capsys.readouterr().err
+    assert main([*base, "-cw", "Shap"]) == 1
+    assert "did you mean 'Shape'?" in capsys.readouterr().err
+
+
+def test_kb_query_json_has_warnings_and_what_was_averaged_over(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    model, evidence, kb = tmp_path / "m.mln", tmp_path / "e.db", tmp_path / "robot.kb"
+    model.write_text(MODEL)
+    evidence.write_text(EVIDENCE)
+    argv = ["kb", "init", str(kb), "--mln", str(model), "--query", "Aff"]
+    assert main([*argv, "--functional", "Shape"]) == 0
+    capsys.readouterr()
+    query = ["kb", "query", str(kb), "-e", str(evidence), "--format", "json"]
+    assert main([*query, "--explain", "Aff(Cup,Throw)"]) == 0
+    payload = json.loads(capsys.readouterr().out)
+    expected = _brute_force("functional")
+    assert payload["marginals"]["Aff(Cup,Throw)"] == pytest.approx(expected["Aff(Cup,Throw)"])
+    assert "Shape is a functional block" in payload["warnings"][0]
+    (explanation,) = payload["explanations"]
+    assert explanation["averaged_over"] == pytest.approx(
+        {k: v for k, v in expected.items() if k.startswith("Shape")}
+    )

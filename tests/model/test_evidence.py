@@ -5,6 +5,7 @@ import math
 import numpy as np
 import pytest
 
+from mlncla.errors import SemanticError
 from mlncla.model import AtomIndex, Evidence
 from mlncla.syntax import parse_database, parse_mln
 
@@ -48,7 +49,7 @@ def test_unknown_marker_and_overrides() -> None:
 
 
 def test_open_and_closed_override_conflict() -> None:
-    with pytest.raises(ValueError, match="both open and closed"):
+    with pytest.raises(SemanticError, match="both open and closed world: Cancer"):
         _evidence("", open_world=["Cancer"], closed_world=["Cancer"])
 
 

@@ -18,6 +18,7 @@ from mlncla.cli.progress import progress_bar
 from mlncla.errors import SemanticError
 from mlncla.grounding import GroundingOptions
 from mlncla.inference import explain, infer
+from mlncla.inference.assumptions import check_world_options
 from mlncla.inference.engine import METHODS
 from mlncla.syntax import load_evidence, load_mln
 from mlncla.syntax.query import parse_query
@@ -138,6 +139,7 @@ def run(args: argparse.Namespace) -> int:
             f"query predicate '{queried_closed[0]}' cannot be closed world (-cw)",
             hint="query predicates are always open world; drop it from -cw",
         )
+    check_world_options(mln.signature, predicates, args.closed_world, args.open_world)
     evidence = load_evidence(
         mln,
         args.evidence,
@@ -176,6 +178,7 @@ def run(args: argparse.Namespace) -> int:
                     "probability": e.probability,
                     "log_odds": e.log_odds,
                     "exact": e.exact,
+                    "averaged_over": dict(e.averaged),
                     "terms": [
                         {"formula": t.text, "weight": t.weight, "contribution": t.contribution}
                         for t in e.terms

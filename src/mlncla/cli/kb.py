@@ -138,6 +138,7 @@ def register(commands: Any) -> None:
         help="evidence predicates whose unlisted atoms are unknown and summed over",
     )
     query.add_argument("-o", "--output", type=Path, default=None)
+    query.add_argument("--format", choices=("result", "json"), default="result")
     query.set_defaults(run=_query)
 
     show = sub.add_parser("show", help="categories, domain sets and triplets (w, z)")
@@ -224,15 +225,28 @@ def _query(args: argparse.Namespace) -> int:
             closed_world=args.closed_world,
             open_world=args.open_world,
         )
+    explanations = [explain(result, atom.replace(" ", "")) for atom in args.explain]
     text = result.format_result()
+    if args.format == "json":
+        payload = {
+            "marginals": result.marginals(),
+            "warnings": list(result.diagnostics.warnings),
+            "diagnostics": result.diagnostics.to_json(),
+            "explanations": [
+                {"atom": e.atom, "text": e.format(), "averaged_over": dict(e.averaged)}
+                for e in explanations
+            ],
+        }
+        text = json.dumps(payload, indent=2) + "\n"
     if args.output is not None:
         args.output.write_text(text)
     else:
         sys.stdout.write(text)
     for warning in result.diagnostics.warnings:
         print(f"warning: {warning}", file=sys.stderr)
-    for atom in args.explain:
-        print(explain(result, atom.replace(" ", "")).format(), file=sys.stderr)
+    if args.format == "result":
+        for e in explanations:
+            print(e.format(), file=sys.stderr)
     return 0
 
 

@@ -23,6 +23,7 @@ from mlncla.errors import (
     BlockConstraintError,
     ContradictoryEvidenceError,
     DeclarationError,
+    SemanticError,
     SourceSpan,
 )
 from mlncla.model.signature import Signature
@@ -265,7 +266,10 @@ class Evidence:
                 raise undeclared_predicate(name, signature, None)
         both = open_set & closed_set
         if both:
-            raise ValueError(f"predicates both open and closed world: {sorted(both)}")
+            raise SemanticError(
+                f"predicates both open and closed world: {', '.join(sorted(both))}",
+                hint="give each predicate one assumption",
+            )
         signature = extend_signature(signature, databases)
         index = AtomIndex(signature)
 
