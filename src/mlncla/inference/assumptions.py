@@ -133,23 +133,30 @@ def assumption_warnings(mln: MLN, evidence: Evidence, query_atoms: NDArray[np.in
     """
     if not len(query_atoms):
         return []
+    links = sorted(_links(mln, evidence.query))
+    if not links:
+        return []
     index = evidence.index
     signature = evidence.signature
-    listed: dict[tuple[str, int], set[str]] = {}
+    # Only the linked arguments' constants are collected: evidence can be large.
+    listed: dict[tuple[str, int], set[str]] = {(p, j): set() for _, _, p, j in links}
+    positions: dict[str, list[int]] = {}
+    for p, j in listed:
+        positions.setdefault(p, []).append(j)
     for db in evidence.databases:
         for lit in db.literals:
-            for j, constant in enumerate(lit.args):
-                listed.setdefault((lit.predicate, j), set()).add(constant)
+            for j in positions.get(lit.predicate, ()):
+                listed[lit.predicate, j].add(lit.args[j])
     missing: dict[str, dict[str, None]] = {}
     domains: dict[str, str] = {}
-    for q, i, p, j in sorted(_links(mln, evidence.query)):
+    for q, i, p, j in links:
         span = index.span_of(q)
         ids = query_atoms[(query_atoms >= span.start) & (query_atoms < span.stop)]
         if not len(ids):
             continue
         domain = signature.predicate(q).domains[i]
         constants = signature.domain(domain).constants
-        seen = listed.get((p, j), set())
+        seen = listed[p, j]
         for k in np.unique(_arguments(evidence, ids, q)[i]).tolist():
             if constants[k] not in seen:
                 missing.setdefault(p, {})[constants[k]] = None
