@@ -1,4 +1,4 @@
-"""Pseudo-likelihood with '!' blocks (Alchemy's learnwts semantics) against brute force."""
+"""Learning with '!' blocks (Alchemy's learnwts semantics) against brute force."""
 
 from __future__ import annotations
 
@@ -6,8 +6,10 @@ import numpy as np
 import pytest
 
 from mlncla.errors import HardConstraintError, MlnclaError
+from mlncla.grounding.reference import enumerate_worlds
 from mlncla.learning import learn_weights
-from mlncla.learning.data import training_worlds
+from mlncla.learning.cll import ConditionalLikelihood
+from mlncla.learning.data import hide, training_worlds
 from mlncla.learning.objective import Penalized
 from mlncla.learning.pll import PseudoLikelihood
 from mlncla.model import Evidence
@@ -121,3 +123,17 @@ def test_errors() -> None:
     world = training_worlds(mln, [parse_database(WORLD + "Color(Mug, Red)\n")])[0]
     with pytest.raises(HardConstraintError, match=r"0 true atoms in the block of Shape\(Mug,"):
         PseudoLikelihood.from_worlds(mln.with_signature(world.signature), [world])
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_conditional_likelihood_of_a_block_query_equals_brute_force(seed: int) -> None:
+    """Discriminative learning with the block as the query: the CLL sums over the block's
+    k values, never over worlds that break it."""
+    mln, world = _setup(seed)
+    cll = ConditionalLikelihood.from_worlds(mln, [world], ["Shape"])
+    value, _ = cll.value_and_gradient(np.array(mln.weights))
+    truth = {a: bool(world.values[a] == 1) for a in range(world.index.size)}
+    worlds = enumerate_worlds(mln, hide(world, ["Shape"]))
+    assert len(worlds) == 3**3
+    log_z = np.logaddexp.reduce([score for _, score in worlds])
+    assert value == pytest.approx(_score(mln, world, truth) - log_z, abs=1e-9)
