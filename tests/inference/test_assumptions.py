@@ -6,11 +6,13 @@ from __future__ import annotations
 import itertools
 import json
 import math
+from collections.abc import Sequence
 from pathlib import Path
 
 import pytest
 
 from mlncla.cli import main
+from mlncla.datasets import dataset_path
 from mlncla.errors import SemanticError, UndeclaredPredicateError
 from mlncla.inference import explain
 from mlncla.inference.assumptions import check_world_options
@@ -164,30 +166,55 @@ def test_bad_world_options(
         check_world_options(parse_mln(MODEL).signature, ["Aff"], closed, opened)
 
 
-def test_learned_affordance_model_warns_about_weight_and_size(
-    tmp_path: Path, zhu2014: Path, capsys: pytest.CaptureFixture[str]
-) -> None:
-    """The model learned on the 40 training objects, without '!', and the test objects
-    without their HasWeight/HasSize lines."""
-    partial = tmp_path / "test_partial.db"
+@pytest.fixture(scope="module")
+def affordance(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path, Path]:
+    """The affordance MLN learned on the 40 training objects without '!' (by ``learn``, as
+    ``learnwts``, and by a knowledge base's first step), and the 22 test objects without
+    their HasWeight/HasSize lines."""
+    zhu2014 = dataset_path("zhu2014")
+    folder = tmp_path_factory.mktemp("affordance")
+    learned, partial, kb = folder / "learned.mln", folder / "test_partial.db", folder / "r.kb"
     lines = (zhu2014 / "test.db").read_text().splitlines()
-    partial.write_text(
-        "".join(f"{x}\n" for x in lines if not x.startswith(("HasWeight", "HasSize")))
+    kept = [x for x in lines if not x.startswith(("HasWeight", "HasSize"))]
+    partial.write_text("".join(f"{x}\n" for x in kept))
+    model, train = str(zhu2014 / "affordance.mln"), str(zhu2014 / "train.db")
+    assert main(["learn", model, "-t", train, "-q", "HasAffordance", "-o", str(learned)]) == 0
+    assert (
+        main(["kb", "init", str(kb), "--mln", model, "--query", "HasAffordance", "--db", train])
+        == 0
     )
-    kb = tmp_path / "robot.kb"
-    argv = ["kb", "init", str(kb), "--mln", str(zhu2014 / "affordance.mln")]
-    assert main([*argv, "--query", "HasAffordance", "--db", str(zhu2014 / "train.db")]) == 0
-    capsys.readouterr()
+    return learned, partial, kb
+
+
+def _open_world_warnings(warnings: Sequence[str]) -> None:
+    for predicate in ("HasWeight", "HasSize"):
+        message = "22 queried objects (Banjo, Bench, Bowl, Broom, Camel, Cat, ...) have no "
+        message += f"{predicate} atom; {predicate} is open world"
+        assert [w for w in warnings if w.startswith(message)]
+
+
+def test_kb_query_on_the_learned_model_warns_about_weight_and_size(
+    affordance: tuple[Path, Path, Path],
+) -> None:
+    _, partial, kb = affordance
     with KnowledgeBase.open(kb) as opened:
         # the warnings come before any solving: a short run keeps the test fast
         result = opened.learner().query(
             [load_database(partial)], samples=40, burn_in=5, chains=2, seed=0
         )
-    warnings = result.diagnostics.warnings
-    for predicate in ("HasWeight", "HasSize"):
-        (warning,) = [w for w in warnings if f"no {predicate} atom" in w]
-        assert warning.startswith("22 queried objects (Banjo, Bench, Bowl, Broom, Camel, Cat, ...)")
-        assert f"{predicate} is open world" in warning
+    _open_world_warnings(result.diagnostics.warnings)
+
+
+def test_infer_on_the_learned_model_warns_about_weight_and_size(
+    affordance: tuple[Path, Path, Path], capsys: pytest.CaptureFixture[str]
+) -> None:
+    learned, partial, _ = affordance
+    capsys.readouterr()
+    argv = ["infer", str(learned), "-e", str(partial), "-q", "HasAffordance", "--format", "json"]
+    assert main([*argv, "--samples", "40", "--burn-in", "5", "--chains", "2", "--seed", "0"]) == 0
+    captured = capsys.readouterr()
+    _open_world_warnings(json.loads(captured.out)["diagnostics"]["warnings"])
+    _open_world_warnings([line.removeprefix("warning: ") for line in captured.err.splitlines()])
 
 
 @pytest.mark.parametrize(

@@ -54,3 +54,13 @@ def test_closed_world_on_a_plain_predicate(client: httpx.Client) -> None:
     typo = client.post("/query", json={"evidence": EVIDENCE, "closed_world": ["Shap"]})
     assert typo.status_code == 400
     assert "did you mean 'Shape'" in typo.json()["message"]
+
+
+def test_a_block_violating_step_is_refused(client: httpx.Client) -> None:
+    before = client.get("/knowledge").json()
+    bad = client.post(
+        "/steps", json={"evidence": "Shape(Cup, Round)\nShape(Cup, Square)\nAff(Cup, Throw)"}
+    )
+    assert bad.status_code == 400
+    assert "Shape(Cup,Round) and Shape(Cup,Square) are both true" in bad.json()["message"]
+    assert client.get("/knowledge").json() == before
