@@ -1,6 +1,7 @@
 """Knowledge layer: MLN-CLA's Knowledge Lists and Categories, strategies, the learner."""
 
 from mlncla.knowledge.counts import COUNT_MODES, evidence_counts
+from mlncla.knowledge.functional import declare_functional, functional_arguments
 from mlncla.knowledge.knowledge_list import (
     FormulaKey,
     KnowledgeCategory,
@@ -34,8 +35,10 @@ __all__ = [
     "StepReport",
     "Strategy",
     "Triplet",
+    "declare_functional",
     "domain_set",
     "evidence_counts",
+    "functional_arguments",
     "learning_step",
     "template_text",
 ]
