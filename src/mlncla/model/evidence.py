@@ -6,8 +6,9 @@ an evidence state is one int8 array over those ids, with 1 = true, 0 = false, -1
 World assumption (Alchemy's): a predicate that occurs in any evidence database is closed
 world (atoms not listed are false) unless it is a query predicate or declared open; every
 other predicate is open (unlisted atoms unknown). ``?P(A)`` marks one atom unknown. A
-predicate with a ``!`` block is closed only when asked (``closed_world``): otherwise a
-block with a listed true atom is settled and one without stays unknown (functional).
+predicate with a ``!`` block (not a function) is closed only when asked
+(``closed_world``): otherwise a block with a listed true atom is settled and one without
+stays unknown (functional).
 """
 
 from __future__ import annotations
@@ -276,7 +277,8 @@ class Evidence:
         in_evidence = {lit.predicate for db in databases for lit in db.literals}
         # A '!' predicate is not closed by default: a block the evidence gives a value
         # is settled when grounding (its other atoms false), one it gives none stays
-        # unknown, averaged over its values (a property not observed, not absent).
+        # unknown, averaged over its values (a property not observed, not absent). A
+        # function in the evidence stays closed world, as Alchemy's.
         closed = frozenset(
             p.name
             for p in signature.predicates
@@ -285,7 +287,7 @@ class Evidence:
                 p.name in in_evidence
                 and p.name not in query_set
                 and p.name not in open_set
-                and p.block is None
+                and (p.block is None or p.function)
             )
         )
         values = np.full(index.size, Truth.UNKNOWN, dtype=np.int8)
