@@ -14,7 +14,7 @@ import pytest
 from mlncla.cli import main
 from mlncla.datasets import dataset_path
 from mlncla.errors import SemanticError, UndeclaredPredicateError
-from mlncla.inference import explain
+from mlncla.inference import explain, infer
 from mlncla.inference.assumptions import check_world_options
 from mlncla.knowledge import CumulativeLearner, LearnerConfig
 from mlncla.model.evidence import Evidence
@@ -109,7 +109,7 @@ def test_warning_names_the_object_the_predicate_and_the_assumption() -> None:
         (warning,) = result.diagnostics.warnings
         assert warning.startswith(f"1 queried object (Cup) has no Shape atom; Shape is {taken}")
     closed = _learner().query(parse_database(EVIDENCE), closed_world=["Shape"])
-    assert "its atoms are taken as false for them" in closed.diagnostics.warnings[0]
+    assert "its atoms are taken as false for it" in closed.diagnostics.warnings[0]
 
 
 def test_no_warning_when_every_object_has_the_property() -> None:
@@ -266,3 +266,11 @@ def test_kb_query_json_has_warnings_and_what_was_averaged_over(
     assert explanation["averaged_over"] == pytest.approx(
         {k: v for k, v in expected.items() if k.startswith("Shape")}
     )
+
+
+def test_objects_the_evidence_says_nothing_about_are_not_warned_about() -> None:
+    mln = parse_mln("object = {Cup}\n" + MODEL)
+    result = infer(mln, [parse_database("")], query=["Aff"])
+    assert result.diagnostics.warnings == ()
+    described = infer(mln, [parse_database(EVIDENCE)], query=["Aff"])
+    assert len(described.diagnostics.warnings) == 1

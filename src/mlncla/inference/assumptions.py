@@ -88,10 +88,10 @@ def world_of(evidence: Evidence, predicate: str) -> str:
 
 
 _MEANING = {
-    "closed world": "its atoms are taken as false for them",
-    "a functional block": "exactly one value is true: the answer is averaged over their "
-    "{domain} values, weighted by each value's probability",
-    "open world": "its atoms are unknown and summed over independently (several "
+    "closed world": ": its atoms are taken as false for {them}",
+    "a functional block": " (exactly one value is true), so the answer is averaged over "
+    "{their} {domain} values, each weighted by its probability",
+    "open world": ": its atoms are unknown and summed over independently (several "
     "{domain} values may be true at once); declare it functional "
     "({declaration}) or pass it as closed world to say otherwise",
 }
@@ -129,6 +129,9 @@ def assumption_warnings(mln: MLN, evidence: Evidence, query_atoms: NDArray[np.in
     """One message per evidence predicate that some queried objects have no atom of,
     when a formula links it to the query: the objects, the predicate, the assumption.
 
+    Only objects the evidence describes (in any atom) count: a query with no evidence
+    about an object is not a partial observation of it.
+
     ``query_atoms`` are the ids of the inferred (unknown) query atoms.
     """
     if not len(query_atoms):
@@ -143,8 +146,10 @@ def assumption_warnings(mln: MLN, evidence: Evidence, query_atoms: NDArray[np.in
     positions: dict[str, list[int]] = {}
     for p, j in listed:
         positions.setdefault(p, []).append(j)
+    described: set[str] = set()  # constants the evidence says anything about
     for db in evidence.databases:
         for lit in db.literals:
+            described.update(lit.args)
             for j in positions.get(lit.predicate, ()):
                 listed[lit.predicate, j].add(lit.args[j])
     missing: dict[str, dict[str, None]] = {}
@@ -158,7 +163,7 @@ def assumption_warnings(mln: MLN, evidence: Evidence, query_atoms: NDArray[np.in
         constants = signature.domain(domain).constants
         seen = listed[p, j]
         for k in np.unique(_arguments(evidence, ids, q)[i]).tolist():
-            if constants[k] not in seen:
+            if constants[k] not in seen and constants[k] in described:
                 missing.setdefault(p, {})[constants[k]] = None
                 domains[p] = domain
     return [_message(evidence, p, list(objects), domains[p]) for p, objects in missing.items()]
@@ -170,10 +175,15 @@ def _message(evidence: Evidence, predicate: str, objects: Sequence[str], domain:
     value = decl.domains[decl.block if decl.block is not None else -1]
     shown = ", ".join(objects[:SHOWN]) + (", ..." if len(objects) > SHOWN else "")
     marked = [f"{d}!" if k == decl.arity - 1 else d for k, d in enumerate(decl.domains)]
-    meaning = _MEANING[world].format(domain=value, declaration=f"{decl.name}({', '.join(marked)})")
     count = len(objects)
+    meaning = _MEANING[world].format(
+        domain=value,
+        declaration=f"{decl.name}({', '.join(marked)})",
+        them="it" if count == 1 else "them",
+        their="its" if count == 1 else "their",
+    )
     return (
         f"{count} queried {domain}{'' if count == 1 else 's'} ({shown}) "
-        f"{'has' if count == 1 else 'have'} no {predicate} atom; {predicate} is {world}: "
+        f"{'has' if count == 1 else 'have'} no {predicate} atom; {predicate} is {world}"
         f"{meaning}"
     )
