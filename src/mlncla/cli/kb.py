@@ -19,10 +19,11 @@ from mlncla.cli.options import (
 from mlncla.grounding import GroundingOptions
 from mlncla.inference import explain
 from mlncla.knowledge import COUNT_MODES, PRIOR_MEANS, STRATEGIES, TRAINING_MODES, LearnerConfig
+from mlncla.knowledge.functional import declare_functional
 from mlncla.knowledge.report import report_summary
 from mlncla.store import KnowledgeBase, knowledge_to_json
 from mlncla.syntax import load_database, load_mln, save_mln
-from mlncla.syntax.printer import format_formula
+from mlncla.syntax.printer import format_declaration, format_formula
 
 __all__ = ["register"]
 
@@ -97,6 +98,22 @@ def register(commands: Any) -> None:
         "joint (together, the others fixed) or online (a few AdaGrad steps); default: the "
         "strategy's own (laplace, laplace-full: joint; online: online; the others: category)",
     )
+    init.add_argument(
+        "--db",
+        type=Path,
+        action="append",
+        default=[],
+        metavar="TRAIN.db",
+        help="initial evidence, learned as step 1 (and what --functional auto looks at)",
+    )
+    init.add_argument(
+        "--functional",
+        default="none",
+        metavar="P,Q|auto|none",
+        help="properties with exactly one value per object, declared '!' (their last "
+        "argument): named, or auto: those every object of the initial evidence (--db) has "
+        "exactly one value of; none (default): the declarations as the MLN writes them",
+    )
     init.set_defaults(run=_init)
 
     learn = sub.add_parser("learn", help="one learning step: new formulas, evidence or both")
@@ -111,8 +128,25 @@ def register(commands: Any) -> None:
     query.add_argument("-e", "--evidence", type=Path, action="append", required=True)
     query.add_argument("-q", "--query", type=predicate_list, default=None, metavar="PRED[,PRED]")
     query.add_argument("--explain", action="append", default=[], metavar="ATOM")
+    query.add_argument(
+        "--closed-world",
+        type=predicate_list,
+        action="extend",
+        default=[],
+        metavar="PRED[,PRED]",
+        help="evidence predicates whose unlisted atoms are false (absent means false)",
+    )
+    query.add_argument(
+        "--open-world",
+        type=predicate_list,
+        action="extend",
+        default=[],
+        metavar="PRED[,PRED]",
+        help="evidence predicates whose unlisted atoms are unknown and summed over",
+    )
     query.add_argument("-o", "--output", type=Path, default=None)
     add_atom_limit(query)
+    query.add_argument("--format", choices=("result", "json"), default="result")
     query.set_defaults(run=_query)
 
     show = sub.add_parser("show", help="categories, domain sets and triplets (w, z)")
@@ -138,6 +172,11 @@ def register(commands: Any) -> None:
 
 def _init(args: argparse.Namespace) -> int:
     mln = load_mln(args.mln)
+    databases = [load_database(path) for path in args.db]
+    spec = args.functional.strip()
+    mln = declare_functional(
+        mln, spec if spec.lower() in ("auto", "none") else predicate_list(spec), databases
+    )
     config = LearnerConfig(
         strategy=args.strategy,
         query=tuple(args.query),
@@ -152,10 +191,18 @@ def _init(args: argparse.Namespace) -> int:
     )
     with KnowledgeBase.create(args.kb, mln, config) as kb:
         knowledge = kb.knowledge()
+        functional = [
+            format_declaration(p) for p in mln.signature.predicates if p.block is not None
+        ]
         print(
             f"created {args.kb}: {len(knowledge.categories)} categories, "
-            f"{knowledge.triplet_count():,} formulas; {config.describe()}"
+            f"{knowledge.triplet_count():,} formulas; {config.describe()}; "
+            f"functional: {', '.join(functional) or 'none'}"
         )
+        if databases:
+            inputs = {str(p): p.read_text(encoding="utf-8") for p in args.db}
+            report = kb.learn(None, databases, inputs=inputs)
+            print(f"step {report['step']}: {report_summary(report)}")
     return 0
 
 
@@ -183,14 +230,35 @@ def _query(args: argparse.Namespace) -> int:
     with KnowledgeBase.open(args.kb) as kb:
         learner = kb.learner()
         databases = [load_database(path) for path in args.evidence]
-        result = learner.query(databases, query=args.query, grounding=grounding)
+        result = learner.query(
+            databases,
+            query=args.query,
+            grounding=grounding,
+            closed_world=args.closed_world,
+            open_world=args.open_world,
+        )
+    explanations = [explain(result, atom.replace(" ", "")) for atom in args.explain]
     text = result.format_result()
+    if args.format == "json":
+        payload = {
+            "marginals": result.marginals(),
+            "warnings": list(result.diagnostics.warnings),
+            "diagnostics": result.diagnostics.to_json(),
+            "explanations": [
+                {"atom": e.atom, "text": e.format(), "averaged_over": dict(e.averaged)}
+                for e in explanations
+            ],
+        }
+        text = json.dumps(payload, indent=2) + "\n"
     if args.output is not None:
         write_output(args.output, text)
     else:
         sys.stdout.write(text)
-    for atom in args.explain:
-        print(explain(result, atom.replace(" ", "")).format(), file=sys.stderr)
+    for warning in result.diagnostics.warnings:
+        print(f"warning: {warning}", file=sys.stderr)
+    if args.format == "result":
+        for e in explanations:
+            print(e.format(), file=sys.stderr)
     return 0
 
 
@@ -206,7 +274,7 @@ def _show(args: argparse.Namespace) -> int:
     print(f"learning: {config.describe()}")
     print(f"predicates ({len(knowledge.signature.predicates)}):")
     for p in knowledge.signature.predicates:
-        print(f"  {p.name}({', '.join(p.domains)})")
+        print(f"  {format_declaration(p)}{'  (functional)' if p.block is not None else ''}")
     print(f"domains ({len(knowledge.signature.domains)}):")
     for d in knowledge.signature.domains:
         print(f"  {d.name:<16} {len(d):>6,} constants")

@@ -36,6 +36,7 @@ from mlncla.grounding import (
 )
 from mlncla.inference.advice import gibbs_on_hard_warnings
 from mlncla.inference.algorithms import ALGORITHMS, LocalSolution, SamplerOptions
+from mlncla.inference.assumptions import assumption_warnings
 from mlncla.inference.chains import per_chain_samples
 from mlncla.inference.dispatch import solve_exact_part
 from mlncla.inference.queries import resolve_query
@@ -212,7 +213,9 @@ def infer(
         log_odds[exact.variables] = np.log(exact.marginals) - np.log1p(-exact.marginals)
     sampled = needed[~exact_mask]
     groups = _sampler_groups(options.method, network, components, sampled, w)
-    given = resolved.given_warnings(network.evidence)
+    given = resolved.given_warnings(network.evidence) + assumption_warnings(
+        mln, evidence, query_atoms
+    )
     for message in given:
         logger.info(message)
     warnings: list[str] = []
@@ -298,6 +301,7 @@ def infer(
         components=components,
         weights=w,
         log_odds=None if is_map else log_odds[query_vars],
+        variable_probabilities=None if is_map else probability,
     )
 
 

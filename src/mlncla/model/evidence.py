@@ -5,7 +5,10 @@ an evidence state is one int8 array over those ids, with 1 = true, 0 = false, -1
 
 World assumption (Alchemy's): a predicate that occurs in any evidence database is closed
 world (atoms not listed are false) unless it is a query predicate or declared open; every
-other predicate is open (unlisted atoms unknown). ``?P(A)`` marks one atom unknown.
+other predicate is open (unlisted atoms unknown). ``?P(A)`` marks one atom unknown. A
+predicate with a ``!`` block (not a function) is closed only when asked
+(``closed_world``): otherwise a block with a listed true atom is settled and one without
+stays unknown (functional).
 """
 
 from __future__ import annotations
@@ -22,6 +25,7 @@ from mlncla.errors import (
     BlockConstraintError,
     ContradictoryEvidenceError,
     DeclarationError,
+    SemanticError,
     SourceSpan,
 )
 from mlncla.model.limits import MAX_GROUND_ATOMS, check_atom_table
@@ -280,17 +284,29 @@ class Evidence:
                 raise undeclared_predicate(name, signature, None)
         both = open_set & closed_set
         if both:
-            raise ValueError(f"predicates both open and closed world: {sorted(both)}")
+            raise SemanticError(
+                f"predicates both open and closed world: {', '.join(sorted(both))}",
+                hint="give each predicate one assumption",
+            )
         signature = extend_signature(signature, databases)
         index = AtomIndex(signature)
         check_atom_table(index, max_atoms)
 
         in_evidence = {lit.predicate for db in databases for lit in db.literals}
+        # A '!' predicate is not closed by default: a block the evidence gives a value
+        # is settled when grounding (its other atoms false), one it gives none stays
+        # unknown, averaged over its values (a property not observed, not absent). A
+        # function in the evidence stays closed world, as Alchemy's.
         closed = frozenset(
-            name
-            for name in (p.name for p in signature.predicates)
-            if name in closed_set
-            or (name in in_evidence and name not in query_set and name not in open_set)
+            p.name
+            for p in signature.predicates
+            if p.name in closed_set
+            or (
+                p.name in in_evidence
+                and p.name not in query_set
+                and p.name not in open_set
+                and (p.block is None or p.function)
+            )
         )
         values = np.full(index.size, Truth.UNKNOWN, dtype=np.int8)
         for name in closed:

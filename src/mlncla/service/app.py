@@ -56,7 +56,7 @@ from mlncla.service.schemas import (
 from mlncla.service.worker import LearnTask, QueryTask
 from mlncla.store import KnowledgeBase, knowledge_to_json
 from mlncla.syntax import format_mln
-from mlncla.syntax.printer import format_formula
+from mlncla.syntax.printer import format_declaration, format_formula
 from mlncla.version import __version__
 
 __all__ = ["RequestTooLargeError", "ServiceOptions", "create_app"]
@@ -252,7 +252,7 @@ def create_app(path: str | Path, options: ServiceOptions | None = None) -> FastA
         return KnowledgeSummary(
             step=number,
             strategy=kb.config.strategy,
-            predicates=[f"{p.name}({', '.join(p.domains)})" for p in current.signature.predicates],
+            predicates=[format_declaration(p) for p in current.signature.predicates],
             domains={d.name: list(d.constants) for d in current.signature.domains},
             categories=[
                 CategoryInfo(
@@ -353,7 +353,8 @@ def _summary(report: dict[str, Any]) -> dict[str, Any]:
 
 def _query_key(request: QueryRequest) -> tuple[Any, ...]:
     names = None if request.query is None else tuple(request.query)
-    return (names, tuple(request.explain), request.method, request.seed)
+    worlds = (tuple(request.closed_world or ()), tuple(request.open_world or ()))
+    return (names, tuple(request.explain), request.method, request.seed, *worlds)
 
 
 def _body(model: type[BaseModel]) -> dict[str, Any]:

@@ -35,7 +35,13 @@ def compute_query(
     database = parse_evidence(request.evidence, request.evidence_name)
     seed = {} if request.seed is None else {"seed": request.seed}
     result = learner.query(
-        [database], query=request.query, method=request.method, grounding=grounding, **seed
+        [database],
+        query=request.query,
+        method=request.method,
+        grounding=grounding,
+        closed_world=request.closed_world or (),
+        open_world=request.open_world or (),
+        **seed,
     )
     explanations = [_explanation(result, atom) for atom in request.explain]
     return QueryResponse(
@@ -45,6 +51,7 @@ def compute_query(
         marginals=result.marginals(),
         explanations=explanations,
         wall_time=time.perf_counter() - started,
+        warnings=list(result.diagnostics.warnings),
     )
 
 

@@ -86,6 +86,12 @@ class QueryRequest(_Request):
     method: Literal["auto", "exact", "mcsat", "gibbs", "map"] = "auto"
     seed: int | None = Field(None, ge=0, le=MAX_SEED, description="for the sampling methods")
     timeout: Timeout = None
+    closed_world: list[Name] | None = Field(
+        None, description="evidence predicates whose unlisted atoms are false"
+    )
+    open_world: list[Name] | None = Field(
+        None, description="evidence predicates whose unlisted atoms are unknown (summed over)"
+    )
 
 
 class ExplanationTerm(BaseModel):
@@ -113,6 +119,11 @@ class QueryResponse(BaseModel):
     wall_time: float = Field(description="seconds the server spent computing the answer")
     cached: bool = Field(
         default=False, description="answered from the per-step cache of deterministic answers"
+    )
+    warnings: list[str] = Field(
+        default_factory=list,
+        description="assumptions taken (e.g. objects without a property atom) and sampling "
+        "problems",
     )
 
 

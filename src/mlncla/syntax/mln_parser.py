@@ -120,6 +120,12 @@ class _Builder:
     signature: Signature = field(default_factory=Signature)
     templates: list[FormulaTemplate] = field(default_factory=list)
     including: list[Path] = field(default_factory=list)
+    # Predicates of the signature given to the parser (a knowledge base's): the text may
+    # declare one again with another '!' (a step making a property functional, or not).
+    inherited: set[str] = field(default_factory=set)
+
+    def __post_init__(self) -> None:
+        self.inherited = {p.name for p in self.signature.predicates}
 
     def run(self, source: SourceText, directory: Path | None) -> None:
         # An explicit stack of open files, not recursion: include chains of any depth up
@@ -212,6 +218,11 @@ class _Builder:
     def declare(self, decl: PredicateDecl) -> None:
         if self.signature.has_predicate(decl.name):
             old = self.signature.predicate(decl.name)
+            redeclared = decl.name in self.inherited
+            self.inherited.discard(decl.name)
+            if redeclared and (old.domains, old.function) == (decl.domains, decl.function):
+                self.signature = self.signature.with_predicate(decl)
+                return
             if (old.domains, old.block, old.function) != (decl.domains, decl.block, decl.function):
                 where = f" at {old.span}" if old.span is not None else ""
                 raise DeclarationError(
@@ -222,6 +233,23 @@ class _Builder:
                 )
             return
         self.signature = self.signature.with_predicate(decl)
+
+    def _undoes_block(self, body: Atom) -> bool:
+        """``Shape(object, shape)`` in a step's text, for a ``Shape(object, shape!)`` of
+        the given signature: the declaration again without its '!', not a unit formula
+        (its variables are spelled as the argument types, as a declaration is)."""
+        if body.predicate not in self.inherited:
+            return False
+        old = self.signature.predicate(body.predicate)
+        return (
+            old.block is not None
+            and not old.function
+            and len(body.args) == old.arity
+            and all(
+                isinstance(term, Variable) and not term.plus and term.name == domain
+                for term, domain in zip(body.args, old.domains, strict=True)
+            )
+        )
 
     # -- formulas ------------------------------------------------------------------------
     def formula(self, statement: FormulaStatement) -> None:
@@ -244,7 +272,7 @@ class _Builder:
             and not body.predicate.startswith(STAR)
             and statement.weight is None
             and not statement.hard
-            and not self.signature.has_predicate(body.predicate)
+            and (not self.signature.has_predicate(body.predicate) or self._undoes_block(body))
         ):
             self.predicate_declaration(statement, body)
             return
