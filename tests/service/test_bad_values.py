@@ -110,7 +110,9 @@ def test_decoding_lists_at_most_the_first_problems() -> None:
         b'{"evidence": [': "body: not valid JSON: Expecting value: line 1 column 15 (char 14)",
         b"[" * 100_000: "body: more than 64 lists and objects (lists hold strings",
         b'{"evidence": [' + b"[]," * 65 + b"[]]}": "body: more than 64 lists and objects",
-        b'{"evidence": [1, 2, 3, 4, 5, 6, 7, 8, 9]}': "body: more numbers than the request has",
+        b'{"evidence": ['
+        + b", ".join([b"1"] * 20)
+        + b"]}": "body: more numbers than the request has",
         b'{"evidence": ["x"], "seed": 1' + b"0" * 5000 + b"}": "body: not valid JSON: Exceeds",
         b'{"evidence": "\xff"}': "body: not valid JSON:",
         b'{"evidence": [["IsA(Cup)"]]}': "body.evidence.0: Input should be a valid string",

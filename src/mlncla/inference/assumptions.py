@@ -141,27 +141,26 @@ def assumption_warnings(mln: MLN, evidence: Evidence, query_atoms: NDArray[np.in
         return []
     index = evidence.index
     signature = evidence.signature
-    # Only the linked arguments' constants are collected: evidence can be large.
-    listed: dict[tuple[str, int], set[str]] = {(p, j): set() for _, _, p, j in links}
-    positions: dict[str, list[int]] = {}
-    for p, j in listed:
-        positions.setdefault(p, []).append(j)
+    # An object with an atom of the predicate in any argument is not unobserved for it
+    # (the first person of a Next(x, y) chain is in no second argument); only linked
+    # predicates' constants are collected: evidence can be large.
+    listed: dict[str, set[str]] = {p: set() for _, _, p, _ in links}
     described: set[str] = set()  # constants the evidence says anything about
     for db in evidence.databases:
         for lit in db.literals:
             described.update(lit.args)
-            for j in positions.get(lit.predicate, ()):
-                listed[lit.predicate, j].add(lit.args[j])
+            if lit.predicate in listed:
+                listed[lit.predicate].update(lit.args)
     missing: dict[str, dict[str, None]] = {}
     domains: dict[str, str] = {}
-    for q, i, p, j in links:
+    for q, i, p, _ in links:
         span = index.span_of(q)
         ids = query_atoms[(query_atoms >= span.start) & (query_atoms < span.stop)]
         if not len(ids):
             continue
         domain = signature.predicate(q).domains[i]
         constants = signature.domain(domain).constants
-        seen = listed[p, j]
+        seen = listed[p]
         for k in np.unique(_arguments(evidence, ids, q)[i]).tolist():
             if constants[k] not in seen and constants[k] in described:
                 missing.setdefault(p, {})[constants[k]] = None
