@@ -52,10 +52,11 @@ def _read_only(connection: sqlite3.Connection) -> None:
 @pytest.mark.parametrize(
     ("on_connect", "error", "message", "hint"),
     [
-        (_full, KnowledgeBaseFullError, "the disk is full", "free some space on the disk"),
+        # (A page limit on the connection: SQLite's "full" with free space on the disk.)
+        (_full, KnowledgeBaseFullError, "reached its size limit", "raise the limit"),
         (_read_only, KnowledgeBaseReadOnlyError, "is read-only", "make .*robot.kb and its folder"),
     ],
-    ids=["disk-full", "read-only"],
+    ids=["page-limit", "read-only"],
 )
 def test_a_failed_write_is_typed_and_changes_nothing(
     kb_path: Path,
@@ -106,11 +107,19 @@ def test_a_locked_knowledge_base_times_out_with_a_typed_error(kb_path: Path, zhu
 _SNAPSHOTS = StoreOptions(snapshot_interval=1)
 
 
+def _drop_checksums(connection: sqlite3.Connection) -> None:
+    """Make a version-4 file of a version-5 one."""
+    connection.execute("ALTER TABLE steps DROP COLUMN checksum")
+    connection.execute("DELETE FROM meta WHERE key = 'checksum'")
+    connection.execute("UPDATE meta SET value = '4' WHERE key = 'schema_version'")
+
+
 def test_a_version_1_file_is_upgraded(kb_path: Path, zhu2014: Path) -> None:
     with KnowledgeBase.open(kb_path, options=_SNAPSHOTS) as kb:
         kb.learn(databases=[parse_database(_step(zhu2014))])
         expected = kb.knowledge()
     connection = sqlite3.connect(kb_path, isolation_level=None)
+    _drop_checksums(connection)
     connection.execute("ALTER TABLE steps DROP COLUMN depth")
     connection.execute("ALTER TABLE steps DROP COLUMN base")
     connection.execute("UPDATE meta SET value = '1' WHERE key = 'schema_version'")
@@ -161,6 +170,7 @@ def test_a_version_2_file_with_text_rows_is_read_and_upgraded(kb_path: Path, zhu
         kb.learn(databases=[parse_database(_step(zhu2014))])
         expected, history = kb.knowledge(), kb.history()
     connection = sqlite3.connect(kb_path, isolation_level=None)
+    _drop_checksums(connection)
     connection.execute("ALTER TABLE steps DROP COLUMN depth")
     rows = connection.execute("SELECT number, report, knowledge FROM steps").fetchall()
     assert all(isinstance(r, bytes) and isinstance(k, bytes) for _, r, k in rows)
@@ -179,4 +189,4 @@ def test_a_version_2_file_with_text_rows_is_read_and_upgraded(kb_path: Path, zhu
         "SELECT value FROM meta WHERE key = 'schema_version'"
     ).fetchone()
     connection.close()
-    assert version == "4"
+    assert version == "5"

@@ -13,7 +13,7 @@ from mlncla.cli.options import predicate_list
 from mlncla.inference import explain
 from mlncla.knowledge import COUNT_MODES, PRIOR_MEANS, STRATEGIES, TRAINING_MODES, LearnerConfig
 from mlncla.knowledge.report import report_summary
-from mlncla.store import KnowledgeBase, knowledge_to_json
+from mlncla.store import KnowledgeBase, StoreOptions, Verification, knowledge_to_json, verify_file
 from mlncla.syntax import load_database, load_mln, save_mln
 from mlncla.syntax.printer import format_formula
 
@@ -97,6 +97,14 @@ def register(commands: Any) -> None:
     learn.add_argument("--mln", type=Path, default=None, metavar="NEW.mln")
     learn.add_argument("--db", type=Path, action="append", default=[], metavar="STEP.db")
     learn.add_argument("--format", choices=("text", "json"), default="text")
+    learn.add_argument(
+        "--wait",
+        type=_seconds,
+        default=None,
+        metavar="SECONDS",
+        help="wait up to SECONDS for another writer's lock on a busy KB (default 30; 0: fail "
+        "at once)",
+    )
     learn.set_defaults(run=_learn)
 
     query = sub.add_parser("query", help="marginals of query predicates given evidence")
@@ -127,6 +135,8 @@ def register(commands: Any) -> None:
     export.add_argument("--format", choices=("mln", "json"), default="mln")
     export.set_defaults(run=_export)
 
+    _register_verify(sub)
+
 
 def _init(args: argparse.Namespace) -> int:
     mln = load_mln(args.mln)
@@ -152,7 +162,8 @@ def _init(args: argparse.Namespace) -> int:
 
 
 def _learn(args: argparse.Namespace) -> int:
-    with KnowledgeBase.open(args.kb) as kb:
+    options = StoreOptions() if args.wait is None else StoreOptions(timeout=args.wait)
+    with KnowledgeBase.open(args.kb, options=options) as kb:
         signature = kb.knowledge().signature
         mln = load_mln(args.mln, signature=signature) if args.mln is not None else None
         databases = [load_database(path) for path in args.db]
@@ -246,3 +257,55 @@ def _export(args: argparse.Namespace) -> int:
         save_mln(knowledge.to_mln()[0], args.output)
     print(f"wrote {args.output}")
     return 0
+
+
+def _seconds(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not value >= 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"expected a number of seconds >= 0, got {text!r}")
+    return value
+
+
+def _register_verify(sub: Any) -> None:
+    verify = sub.add_parser(
+        "verify",
+        help="check every step of a knowledge base (checksums, decoding, rebuilding)",
+        description="Run SQLite's quick check, then check every step: its checksum, that "
+        "it decodes and that its knowledge rebuilds from the snapshots and deltas. Exit "
+        "status 0 only if all is sound, 1 if anything is damaged.",
+    )
+    verify.add_argument("kb", type=Path, metavar="KB")
+    verify.add_argument("--format", choices=("text", "json"), default="text")
+    verify.set_defaults(run=_verify)
+
+
+def _verify(args: argparse.Namespace) -> int:
+    result = verify_file(args.kb)
+    if args.format == "json":
+        print(json.dumps(result.to_json(), indent=2))
+    else:
+        _print_verification(result)
+    return 0 if result.sound else 1
+
+
+def _print_verification(result: Verification) -> None:
+    for problem in result.problems:
+        print(f"damaged: {problem}")
+    for step in result.steps:
+        state = "ok" if step.sound else f"DAMAGED: {step.problem}"
+        print(f"{step.number:>4}  {step.kind:<5}  {step.stored:<16}  {state}")
+    checks = "checksums, " if result.checksummed else ""
+    if result.sound:
+        print(
+            f"{result.path}: sound: quick check, {checks}decoding and rebuilding of all "
+            f"{len(result.steps)} steps passed"
+        )
+        return
+    damaged = result.damaged_steps
+    where = [*(["the file"] if result.problems else []), *([f"steps {damaged}"] if damaged else [])]
+    print(f"{result.path}: damaged ({' and '.join(where) or 'no steps'})")
+    if not result.checksummed:
+        print("(schema older than version 5: its steps have no checksums yet)")

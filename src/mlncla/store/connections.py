@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from mlncla.options import Integer, Real, validate
-from mlncla.store.errors import KnowledgeBaseError, storage_error
+from mlncla.store.errors import KnowledgeBaseBusyError, KnowledgeBaseError, storage_error
 
 __all__ = ["Connections", "StoreHooks", "StoreOptions"]
 
@@ -31,8 +31,9 @@ class StoreOptions:
         it computes, so it cannot be overtaken. ``0``: an overtaken step fails with
         :class:`~mlncla.store.errors.StepConflictError` instead.
     timeout
-        Seconds to wait for another writer's lock before failing with
-        :class:`~mlncla.store.errors.KnowledgeBaseBusyError`.
+        Seconds a step (or an undo) waits in all for other writers to release the write
+        lock before failing with :class:`~mlncla.store.errors.KnowledgeBaseBusyError`
+        (``0``: fail at once when another writer holds it). ``mlncla kb learn --wait``.
     snapshot_interval
         A step stores what it changed; every ``snapshot_interval``-th step stores the whole
         knowledge instead, which bounds the work to read a step (at most that many
@@ -122,12 +123,21 @@ class Connections:
             raise storage_error(self.path, what, error) from error
 
     @contextmanager
-    def write(self, what: str) -> Iterator[sqlite3.Connection]:
+    def write(self, what: str, wait: float | None = None) -> Iterator[sqlite3.Connection]:
         """A write transaction (``BEGIN IMMEDIATE``): committed at the end, rolled back on
-        any exception, including a typed one raised for an SQLite failure."""
+        any exception, including a typed one raised for an SQLite failure. ``wait``: the
+        seconds to wait for the write lock (default ``StoreOptions.timeout``)."""
         connection = self.get()
-        with self.guard(what):
-            connection.execute("BEGIN IMMEDIATE")
+        wait = self.options.timeout if wait is None else max(wait, 0.0)
+        try:
+            with self.guard(what):
+                # SQLite's busy handler retries the lock until this many milliseconds.
+                connection.execute(f"PRAGMA busy_timeout = {round(wait * 1000)}")
+                connection.execute("BEGIN IMMEDIATE")
+        except KnowledgeBaseBusyError as error:
+            raise KnowledgeBaseBusyError(
+                f"{error.message}; waited {wait:g} s", hint=error.hint
+            ) from error
         try:
             with self.guard(what):
                 yield connection

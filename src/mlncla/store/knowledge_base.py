@@ -1,17 +1,15 @@
 """The persistent knowledge base: an SQLite file (WAL) holding every step's Knowledge List.
 
-Schema (version 4)::
+The tables, their upgrades and the checks on opening are in :mod:`mlncla.store.schema`;
+a step's row and its checksum in :mod:`mlncla.store.rows`. A step's knowledge is stored as
+a *delta* against its base step (what the step changed, :mod:`mlncla.store.deltas`), so a
+step's cost and size do not grow with the number of objects seen; every
+``StoreOptions.snapshot_interval`` steps (``depth`` counts the deltas since the last one)
+and at step 0 it is a full snapshot, so reading any step applies at most that many deltas.
 
-    meta(key, value)                     schema_version, created, config (JSON)
-    steps(number, created, kind,         kind: init | learn | undo
-          inputs, report, knowledge,     inputs: {name: sha256}; report, knowledge: JSON
-          base, depth)                   (zlib); base: the step this one was computed from
-
-A step's knowledge is stored as a *delta* against its base step (what the step changed,
-:mod:`mlncla.store.deltas`), so a step's cost and size do not grow with the number of
-objects seen; every ``StoreOptions.snapshot_interval`` steps (``depth`` counts the deltas
-since the last one) and at step 0 it is a full snapshot, so reading any step applies at
-most that many deltas.
+Integrity: every row read is checked against its checksum and decoded into typed errors
+(:class:`~mlncla.store.errors.KnowledgeBaseDamagedError` naming the step), so a damaged
+file gives an error, never an answer computed from what is left of it.
 
 Steps are serialisable. A learning step is computed in memory from its *base* step (the
 last one when it starts), then written in one ``BEGIN IMMEDIATE`` transaction that first
@@ -28,80 +26,50 @@ shared between threads: each thread reads and writes through its own connection.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import logging
 import sqlite3
 import threading
 import time
-import zlib
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
+from mlncla.errors import MlnclaError
 from mlncla.knowledge.knowledge_list import KnowledgeList
 from mlncla.knowledge.learner import CumulativeLearner, LearnerConfig, learning_step
 from mlncla.model.evidence import Database
 from mlncla.model.mln import MLN
 from mlncla.store.connections import Connections, StoreHooks, StoreOptions
-from mlncla.store.deltas import apply_delta, knowledge_delta
-from mlncla.store.errors import KnowledgeBaseError, StepConflictError, storage_error
-from mlncla.store.serialize import knowledge_from_json, knowledge_to_json
+from mlncla.store.deltas import knowledge_delta
+from mlncla.store.errors import KnowledgeBaseError, StepConflictError, damaged
+from mlncla.store.rows import (
+    INSERT,
+    StoredStep,
+    meta_checksum,
+    pack,
+    read_step,
+    read_steps,
+    row_checksum,
+)
+from mlncla.store.schema import (
+    SCHEMA,
+    SCHEMA_VERSION,
+    check_file,
+    read_meta,
+    write_meta_checksum,
+)
+from mlncla.store.serialize import knowledge_to_json
 
 __all__ = ["SCHEMA_VERSION", "HistoryEntry", "KnowledgeBase", "digest"]
 
 log = logging.getLogger(__name__)
 
-SCHEMA_VERSION = 4
 _CACHED_STEPS = 4
-
-_SCHEMA = """
-CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
-CREATE TABLE steps (
-    number INTEGER PRIMARY KEY,
-    created TEXT NOT NULL,
-    kind TEXT NOT NULL,
-    inputs TEXT NOT NULL,
-    report TEXT NOT NULL,
-    knowledge TEXT NOT NULL,
-    base INTEGER,
-    depth INTEGER NOT NULL DEFAULT 0
-);
-"""
-# Version 1 had no base column; every step's base was the step before it. Version 2
-# stored reports and knowledge as JSON text; version 3 stores them zlib-compressed (a
-# step's full report and snapshot shrink from about 480 KB to 30 KB), and reads both.
-# Version 4 adds deltas: older steps are all snapshots (depth 0).
-_TO_4 = (
-    "ALTER TABLE steps ADD COLUMN depth INTEGER NOT NULL DEFAULT 0",
-    "UPDATE meta SET value = '4' WHERE key = 'schema_version'",
-)
-_MIGRATE = {
-    "1": (
-        "ALTER TABLE steps ADD COLUMN base INTEGER",
-        "UPDATE steps SET base = number - 1 WHERE number > 0",
-        *_TO_4,
-    ),
-    "2": _TO_4,
-    "3": _TO_4,
-}
-
-
-def _pack(data: Any) -> bytes:
-    return zlib.compress(json.dumps(data).encode("utf-8"), 6)
-
-
-def _unpack(value: str | bytes) -> Any:
-    """A stored report or snapshot: compressed (version 3) or JSON text (before)."""
-    return json.loads(zlib.decompress(value) if isinstance(value, bytes) else value)
-
-
-_INSERT = (
-    "INSERT INTO steps (number, created, kind, inputs, report, knowledge, base, depth) "
-    "VALUES (?, ?, ?, ?, ?, ?, ?, ?)"
-)
 
 # A step's computation: the base knowledge -> (report, new knowledge).
 _Compute = Callable[[KnowledgeList], tuple[dict[str, Any], KnowledgeList]]
@@ -189,7 +157,7 @@ class KnowledgeBase:
             with connections.guard("creating the knowledge base"):
                 connections.get().execute("PRAGMA journal_mode=WAL")
             with connections.write("creating the knowledge base") as connection:
-                for statement in _SCHEMA.split(";"):
+                for statement in SCHEMA.split(";"):
                     if statement.strip():
                         connection.execute(statement)
                 connection.executemany(
@@ -200,23 +168,24 @@ class KnowledgeBase:
                         ("config", json.dumps(asdict(config))),
                     ],
                 )
-                connection.execute(
-                    _INSERT,
-                    (
-                        0,
-                        _now(),
-                        "init",
-                        "{}",
-                        _pack({"templates": len(mln.templates)}),
-                        _pack(knowledge_to_json(knowledge)),
-                        None,
-                        0,
-                    ),
+                write_meta_checksum(connection)
+                values = (
+                    0,
+                    _now(),
+                    "init",
+                    "{}",
+                    pack({"templates": len(mln.templates)}),
+                    pack(knowledge_to_json(knowledge)),
+                    None,
+                    0,
                 )
+                connection.execute(INSERT, (*values, row_checksum(values)))
         except BaseException:
             kb.close()
             for suffix in ("", "-wal", "-shm", "-journal"):
-                Path(f"{path}{suffix}").unlink(missing_ok=True)
+                # (On a read-only file system nothing was created, and unlink says so.)
+                with contextlib.suppress(OSError):
+                    Path(f"{path}{suffix}").unlink(missing_ok=True)
             raise
         return kb
 
@@ -228,13 +197,16 @@ class KnowledgeBase:
         options: StoreOptions | None = None,
         hooks: StoreHooks | None = None,
     ) -> KnowledgeBase:
-        """Open an existing knowledge base (its schema version is checked; a version-1
-        file is upgraded in place).
+        """Open an existing knowledge base: its schema version is checked (an older file
+        is upgraded in place), SQLite's quick check runs, and the last step's checksum
+        and encoding are verified (:func:`mlncla.store.schema.check_file`).
 
         Raises
         ------
         KnowledgeBaseError
             Missing file, not a knowledge base, or an unsupported schema version.
+        KnowledgeBaseDamagedError
+            The file is damaged (the message names the part and what failed).
         """
         path = Path(path)
         if not path.is_file():
@@ -243,44 +215,11 @@ class KnowledgeBase:
             )
         kb = cls(path, options=options, hooks=hooks)
         try:
-            kb._check_schema()
+            check_file(kb._connections)
         except BaseException:
             kb.close()
             raise
         return kb
-
-    def _check_schema(self) -> None:
-        connections = self._connections
-        try:
-            row = (
-                connections.get()
-                .execute("SELECT value FROM meta WHERE key = 'schema_version'")
-                .fetchone()
-            )
-        except sqlite3.DatabaseError as error:
-            name = getattr(error, "sqlite_errorname", "")
-            if name.startswith(("SQLITE_BUSY", "SQLITE_LOCKED", "SQLITE_CANTOPEN", "SQLITE_IOERR")):
-                raise storage_error(self.path, "opening the knowledge base", error) from error
-            raise KnowledgeBaseError(
-                f"{self.path} is not an mlncla knowledge base",
-                hint="check the path; knowledge bases are made by 'mlncla kb init'",
-            ) from None
-        found = None if row is None else row[0]
-        if found in _MIGRATE:
-            what = f"upgrading the knowledge base to schema version {SCHEMA_VERSION}"
-            with connections.write(what) as db:
-                version = db.execute(
-                    "SELECT value FROM meta WHERE key = 'schema_version'"
-                ).fetchone()[0]
-                for statement in _MIGRATE.get(version, ()):
-                    db.execute(statement)
-            log.info("%s upgraded to schema version %d", self.path, SCHEMA_VERSION)
-        elif found != str(SCHEMA_VERSION):
-            raise KnowledgeBaseError(
-                f"{self.path} has schema version {found}, this mlncla reads version "
-                f"{SCHEMA_VERSION}",
-                hint="use the mlncla version that wrote it, or export and re-create the KB",
-            )
 
     def close(self) -> None:
         self._connections.close()
@@ -294,14 +233,24 @@ class KnowledgeBase:
     # -- state -------------------------------------------------------------------------
     @property
     def config(self) -> LearnerConfig:
+        """The learning configuration stored at creation.
+
+        Raises
+        ------
+        KnowledgeBaseDamagedError
+            If the stored configuration no longer matches its checksum or does not parse.
+        """
         if self._config is None:
             with self._connections.guard("reading the configuration"):
-                (text,) = (
-                    self._connections.get()
-                    .execute("SELECT value FROM meta WHERE key = 'config'")
-                    .fetchone()
-                )
-            self._config = LearnerConfig(**json.loads(text))
+                meta = read_meta(self._connections.get())
+            if meta.get("checksum") != meta_checksum(meta.items()):
+                raise damaged(self.path, "the meta table (configuration)", "checksum mismatch")
+            try:
+                self._config = LearnerConfig(**json.loads(meta["config"]))
+            except (KeyError, ValueError, TypeError, MlnclaError) as error:
+                raise damaged(
+                    self.path, "the configuration", f"it does not parse ({error})"
+                ) from error
         return self._config
 
     @property
@@ -321,28 +270,30 @@ class KnowledgeBase:
             connection = self._connections.get()
             number = _last_step(connection) if step is None else step
             # Walk back to a snapshot (or a step in memory), then apply the deltas forward.
-            pending: list[Any] = []
+            pending: list[StoredStep] = []
             wanted = number
             while True:
                 with self._lock:
                     known = self._cache.get(wanted)
                 if known is not None:
                     break
-                row = connection.execute(
-                    "SELECT knowledge, base, depth FROM steps WHERE number = ?", (wanted,)
-                ).fetchone()
-                if row is None:
+                row = read_step(connection, self.path, wanted)
+                if row is None and wanted == number:
                     raise KnowledgeBaseError(
                         f"no step {number} in {self.path} (last: {_last_step(connection)})"
                     )
-                pending.append(row[0])
-                if row[2] == 0:
+                if row is None:
+                    raise damaged(self.path, f"step {pending[-1].number}", "its base is missing")
+                pending.append(row)
+                if row.depth == 0:
                     break
-                wanted = int(row[1])
+                if not isinstance(row.base, int) or not 0 <= row.base < row.number:
+                    raise damaged(self.path, f"step {row.number}", f"its base is {row.base!r}")
+                wanted = row.base
         if known is None:
-            known = knowledge_from_json(_unpack(pending.pop()))
+            known = pending.pop().rebuild(self.path, None)
         while pending:
-            known = apply_delta(known, _unpack(pending.pop()))
+            known = pending.pop().rebuild(self.path, known)
         self._remember(number, known)
         return number, known
 
@@ -358,18 +309,17 @@ class KnowledgeBase:
     def history(self, offset: int = 0, limit: int | None = None) -> list[HistoryEntry]:
         """The steps in order, from step ``offset``, at most ``limit`` of them."""
         with self._connections.guard("reading the history"):
-            rows = (
-                self._connections.get()
-                .execute(
-                    "SELECT number, created, kind, inputs, report, base FROM steps "
-                    "WHERE number >= ? ORDER BY number LIMIT ?",
-                    (offset, -1 if limit is None else limit),
-                )
-                .fetchall()
-            )
+            rows = read_steps(self._connections.get(), self.path, offset, limit)
         return [
-            HistoryEntry(int(n), created, kind, json.loads(inputs), _unpack(report), base)
-            for n, created, kind, inputs, report, base in rows
+            HistoryEntry(
+                row.number,
+                row.created,
+                row.kind,
+                row.decode(self.path, "inputs"),
+                row.decode(self.path, "report"),
+                row.base,
+            )
+            for row in rows
         ]
 
     # -- changes -----------------------------------------------------------------------
@@ -443,11 +393,17 @@ class KnowledgeBase:
         retries = self.options.retries if retries is None else retries
         if pinned is not None:
             retries = 0
+        # StoreOptions.timeout bounds the whole step's waits for the lock, not each one.
+        deadline = time.monotonic() + self.options.timeout
+
+        def wait() -> float:
+            return deadline - time.monotonic()
+
         for attempt in range(retries + 1):
             if attempt > 0 and attempt == retries:
                 # The last chance: compute while holding the write lock, so no one can
                 # overtake us (other writers wait up to StoreOptions.timeout).
-                with self._connections.write(f"writing a {kind} step") as connection:
+                with self._connections.write(f"writing a {kind} step", wait()) as connection:
                     base = _last_step(connection)
                     before = self.knowledge(base)
                     report, knowledge = compute(before)
@@ -460,7 +416,7 @@ class KnowledgeBase:
             before = self.knowledge(base)
             report, knowledge = compute(before)
             stored = self._encode(base, before, knowledge)
-            with self._connections.write(f"writing a {kind} step") as connection:
+            with self._connections.write(f"writing a {kind} step", wait()) as connection:
                 last = _last_step(connection)
                 if last == base:
                     self._insert(connection, kind, inputs, report, stored, base)
@@ -475,15 +431,11 @@ class KnowledgeBase:
         """A step's knowledge as stored: a delta against its base, or a full snapshot
         every ``snapshot_interval`` steps; with its depth (deltas since a snapshot)."""
         with self._connections.guard("reading the knowledge"):
-            row = (
-                self._connections.get()
-                .execute("SELECT depth FROM steps WHERE number = ?", (base,))
-                .fetchone()
-            )
-        depth = (0 if row is None else int(row[0])) + 1
+            row = read_step(self._connections.get(), self.path, base)
+        depth = (0 if row is None else row.depth) + 1
         if depth >= self.options.snapshot_interval:
-            return _pack(knowledge_to_json(knowledge)), 0
-        return _pack(knowledge_delta(before, knowledge)), depth
+            return pack(knowledge_to_json(knowledge)), 0
+        return pack(knowledge_delta(before, knowledge)), depth
 
     def _insert(
         self,
@@ -496,10 +448,8 @@ class KnowledgeBase:
     ) -> None:
         number = base + 1
         blob, depth = stored
-        connection.execute(
-            _INSERT,
-            (number, _now(), kind, json.dumps(inputs), _pack(report), blob, base, depth),
-        )
+        values = (number, _now(), kind, json.dumps(inputs), pack(report), blob, base, depth)
+        connection.execute(INSERT, (*values, row_checksum(values)))
         if self._hooks.before_commit is not None:
             self._hooks.before_commit(number)
 
