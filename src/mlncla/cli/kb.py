@@ -305,7 +305,8 @@ def _print_verification(result: Verification) -> None:
         )
         return
     damaged = result.damaged_steps
-    where = [*(["the file"] if result.problems else []), *([f"steps {damaged}"] if damaged else [])]
+    steps = f"step{'s' if len(damaged) > 1 else ''} {', '.join(map(str, damaged))}"
+    where = [*(["the file"] if result.problems else []), *([steps] if damaged else [])]
     print(f"{result.path}: damaged ({' and '.join(where) or 'no steps'})")
     if not result.checksummed:
         print("(schema older than version 5: its steps have no checksums yet)")

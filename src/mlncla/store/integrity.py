@@ -148,9 +148,22 @@ def _check_meta(connections: Connections, problems: list[str]) -> bool:
     return checksummed
 
 
-def _read(connection: sqlite3.Connection, number: int) -> StoredStep:
-    row = connection.execute(f"SELECT {COLUMNS} FROM steps WHERE number = ?", (number,)).fetchone()
-    return StoredStep(*row)
+# What older files lack, read as their upgrade would write it (see store.schema).
+_MISSING = {
+    "base": "CASE WHEN number > 0 THEN number - 1 END",
+    "depth": "0",
+    "checksum": "''",
+}
+
+
+def _select(connection: sqlite3.Connection) -> str:
+    present = {str(row[1]) for row in connection.execute("PRAGMA table_info(steps)")}
+    columns = [c if c in present else _MISSING.get(c, "NULL") for c in COLUMNS.split(", ")]
+    return f"SELECT {', '.join(columns)} FROM steps WHERE number = ?"
+
+
+def _read(connection: sqlite3.Connection, select: str, number: int) -> StoredStep:
+    return StoredStep(*connection.execute(select, (number,)).fetchone())
 
 
 def _check_steps(
@@ -161,6 +174,7 @@ def _check_steps(
         with connections.guard("verifying the steps"):
             connection = connections.get()
             numbers = [int(n) for (n,) in connection.execute("SELECT number FROM steps ORDER BY 1")]
+            select = _select(connection)
     except KnowledgeBaseDamagedError as error:
         problems.append(_problem(error, path))
         return []
@@ -175,7 +189,7 @@ def _check_steps(
         kind, stored, knowledge = "?", "?", None
         try:
             with connections.guard(f"reading step {number}"):
-                row = _read(connection, number)
+                row = _read(connection, select, number)
             kind = str(row.kind)
             stored = "snapshot" if row.depth == 0 else f"delta on step {row.base}"
             if checksummed:
