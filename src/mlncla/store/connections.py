@@ -8,8 +8,10 @@ typed :class:`~mlncla.store.errors.KnowledgeBaseError` for it.
 
 from __future__ import annotations
 
+import os
 import sqlite3
 import threading
+import urllib.parse
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -73,6 +75,26 @@ class StoreHooks:
     before_commit: Callable[[int], None] | None = None
 
 
+def _immutable_uri(path: Path) -> str | None:
+    """An ``immutable`` URI for a knowledge base on a file system mounted read-only, with
+    no ``-wal`` file beside it (else None: an ordinary connection).
+
+    SQLite reads a WAL-mode file only through its ``-shm`` file, which it cannot create on
+    a read-only mount; nothing can change the file there, so it is opened as immutable
+    (no locks, no side files). A ``-wal`` file beside it may hold committed steps that an
+    immutable connection would not see, so then the ordinary connection (and its error)
+    is kept. (A read-only bind mount of a file system written through another mount
+    would break the premise: do not share a KB that way.)
+    """
+    try:
+        read_only = bool(os.statvfs(path.absolute().parent).f_flag & os.ST_RDONLY)
+    except OSError:
+        return None
+    if not read_only or not path.is_file() or Path(f"{path}-wal").exists():
+        return None
+    return f"file:{urllib.parse.quote(str(path.absolute()))}?mode=ro&immutable=1"
+
+
 class Connections:
     """The connections to one file, one per thread; closed together by :meth:`close`."""
 
@@ -85,17 +107,19 @@ class Connections:
         self._all: list[sqlite3.Connection] = []
         self._closed = False
 
-    def get(self) -> sqlite3.Connection:
-        """This thread's connection (opened on first use)."""
+    def get(self, what: str = "opening the knowledge base") -> sqlite3.Connection:
+        """This thread's connection (opened on first use, ``what`` naming why)."""
         if self._closed:
             raise KnowledgeBaseError(
                 f"{self.path} is closed", hint="open it again with KnowledgeBase.open"
             )
         connection: sqlite3.Connection | None = getattr(self._local, "connection", None)
         if connection is None:
-            with self.guard("opening the knowledge base"):
+            uri = _immutable_uri(self.path)
+            with self.guard(what):
                 connection = sqlite3.connect(
-                    self.path,
+                    uri or self.path,
+                    uri=uri is not None,
                     isolation_level=None,
                     timeout=self.options.timeout,
                     check_same_thread=False,  # only close() touches it from another thread

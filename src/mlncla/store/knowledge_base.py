@@ -33,7 +33,7 @@ import logging
 import sqlite3
 import threading
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from dataclasses import asdict, dataclass
 from datetime import datetime, timezone
 from pathlib import Path
@@ -87,6 +87,22 @@ class HistoryEntry:
     inputs: dict[str, str]
     report: dict[str, Any]
     base: int | None = None
+
+
+class _LockBudget:
+    """The seconds a step may still wait for the write lock: ``StoreOptions.timeout`` for
+    all its attempts together (the time spent computing the step does not count)."""
+
+    def __init__(self, connections: Connections, seconds: float) -> None:
+        self._connections = connections
+        self._left = seconds
+
+    @contextlib.contextmanager
+    def write(self, what: str) -> Iterator[sqlite3.Connection]:
+        started = time.monotonic()
+        with self._connections.write(what, self._left) as connection:
+            self._left -= time.monotonic() - started  # the lock is held from here on
+            yield connection
 
 
 def _now() -> str:
@@ -155,7 +171,7 @@ class KnowledgeBase:
         try:
             connections = kb._connections
             with connections.guard("creating the knowledge base"):
-                connections.get().execute("PRAGMA journal_mode=WAL")
+                connections.get("creating the knowledge base").execute("PRAGMA journal_mode=WAL")
             with connections.write("creating the knowledge base") as connection:
                 for statement in SCHEMA.split(";"):
                     if statement.strip():
@@ -393,17 +409,12 @@ class KnowledgeBase:
         retries = self.options.retries if retries is None else retries
         if pinned is not None:
             retries = 0
-        # StoreOptions.timeout bounds the whole step's waits for the lock, not each one.
-        deadline = time.monotonic() + self.options.timeout
-
-        def wait() -> float:
-            return deadline - time.monotonic()
-
+        budget = _LockBudget(self._connections, self.options.timeout)
         for attempt in range(retries + 1):
             if attempt > 0 and attempt == retries:
                 # The last chance: compute while holding the write lock, so no one can
                 # overtake us (other writers wait up to StoreOptions.timeout).
-                with self._connections.write(f"writing a {kind} step", wait()) as connection:
+                with budget.write(f"writing a {kind} step") as connection:
                     base = _last_step(connection)
                     before = self.knowledge(base)
                     report, knowledge = compute(before)
@@ -416,7 +427,7 @@ class KnowledgeBase:
             before = self.knowledge(base)
             report, knowledge = compute(before)
             stored = self._encode(base, before, knowledge)
-            with self._connections.write(f"writing a {kind} step", wait()) as connection:
+            with budget.write(f"writing a {kind} step") as connection:
                 last = _last_step(connection)
                 if last == base:
                     self._insert(connection, kind, inputs, report, stored, base)
