@@ -102,8 +102,10 @@ def _nearest_existing(path: Path) -> Path:
     return path
 
 
-def _read_only_reason(path: Path) -> tuple[str, str] | None:
-    """``(cause, fix)`` if the operating system says ``path`` cannot be written, else None."""
+def _read_only_reason(path: Path, folder_first: bool = False) -> tuple[str, str] | None:
+    """``(cause, fix)`` if the operating system says ``path`` cannot be written, else None.
+    ``folder_first``: SQLite failed to create a side file, so a read-only folder is the
+    cause even if the file is read-only too."""
     folder = path.absolute().parent
     try:
         mounted_read_only = bool(os.statvfs(_nearest_existing(folder)).f_flag & os.ST_RDONLY)
@@ -115,28 +117,28 @@ def _read_only_reason(path: Path) -> tuple[str, str] | None:
             f"the file system holding {folder} is mounted read-only",
             f"remount it read-write, {copy}",
         )
+    file = None
     if path.exists() and not os.access(path, os.W_OK):
-        return (
-            f"the file {path} is read-only",
-            f"make it writable (chmod u+w {path}), {copy}",
-        )
+        file = (f"the file {path} is read-only", f"make it writable (chmod u+w {path}), {copy}")
+    if file is not None and not folder_first:
+        return file
     if folder.exists() and not os.access(folder, os.W_OK):
         return (
             f"its folder {folder} is read-only (SQLite creates {path.name}-wal and "
             f"{path.name}-shm beside the file, to read it as well as to write it)",
             f"make the folder writable, {copy}",
         )
-    return None
+    return file
 
 
-def read_only_cause(path: Path) -> tuple[str, str]:
+def read_only_cause(path: Path, folder_first: bool = False) -> tuple[str, str]:
     """``(cause, fix)`` for a knowledge base at ``path`` that cannot be written.
 
     SQLite says only "read-only"; the operating system says whether it is the file system,
     the folder (SQLite creates ``KB-wal`` and ``KB-shm`` beside the file, also to read it)
     or the file itself. ``os.access`` honours a read-only mount even for root.
     """
-    return _read_only_reason(path) or (
+    return _read_only_reason(path, folder_first) or (
         "the knowledge base is read-only",
         f"make {path} and its folder writable (SQLite also writes {path.name}-wal and "
         f"{path.name}-shm beside it), or copy it to a writable disk",
@@ -174,7 +176,7 @@ def storage_error(path: Path, what: str, error: sqlite3.Error) -> KnowledgeBaseE
     detail = str(error)
     lowered = detail.lower()
     if name.startswith("SQLITE_READONLY") or "readonly" in lowered or "read-only" in lowered:
-        cause, fix = read_only_cause(path)
+        cause, fix = read_only_cause(path, folder_first=name == "SQLITE_READONLY_DIRECTORY")
         return KnowledgeBaseReadOnlyError(
             f"{path}: cannot finish {what}: {cause} ({detail})", hint=f"{fix}; nothing was written"
         )
@@ -190,7 +192,7 @@ def storage_error(path: Path, what: str, error: sqlite3.Error) -> KnowledgeBaseE
         )
     if name.startswith("SQLITE_CANTOPEN") or "unable to open" in lowered:
         # SQLite could not open the file, or create it or its side files (-wal, -shm).
-        reason = _read_only_reason(path)
+        reason = _read_only_reason(path, folder_first=True)
         if reason is not None:
             return KnowledgeBaseReadOnlyError(
                 f"{path}: cannot finish {what}: {reason[0]} ({detail})", hint=reason[1]
@@ -206,6 +208,12 @@ def storage_error(path: Path, what: str, error: sqlite3.Error) -> KnowledgeBaseE
             hint=f"check that {path} exists, is on a mounted disk and is readable",
         )
     if name.startswith("SQLITE_IOERR"):
+        cause, fix = _full_cause(path)
+        if cause.startswith("the disk is full"):
+            # e.g. the -shm file could not be grown: SQLite says "disk I/O error"
+            return KnowledgeBaseFullError(
+                f"{path}: cannot finish {what}: {cause} ({detail})", hint=fix
+            )
         return KnowledgeBaseError(
             f"{path}: cannot finish {what}: the disk failed to read or write ({detail})",
             hint=f"check the disk holding {path} (nothing was written), then retry",
