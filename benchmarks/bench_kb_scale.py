@@ -7,15 +7,23 @@ seen: the bundled training objects, or synthetic objects resampled from them
 (``ObjectDataset.synthetic``) in one step. Then both take the same steps of 5 new
 synthetic objects, alternating between the two so that a busy machine slows both alike.
 Reported: median and maximum step time, and the bytes each step adds to the file.
+
+Then the cost of opening each file (``KnowledgeBase.open``: SQLite's quick check, the meta
+checksum, the last step's checksum and decoding), split into its parts and next to an open
+without checks and a full ``verify_file``; also for a knowledge base of ``MANY`` steps of 5
+objects each. The files were just written, so they are in the page cache (a cold read of
+the file from disk adds the time to read it once).
 """
 
 from __future__ import annotations
 
+import sqlite3
 import statistics
 import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 sys.path.insert(0, str(Path(__file__).parent))
 from common import write_report
@@ -24,10 +32,74 @@ from mlncla.datasets import load_zhu2014
 from mlncla.knowledge import CumulativeLearner, LearnerConfig
 from mlncla.model import Database
 from mlncla.model.evidence import GroundLiteral
-from mlncla.store import KnowledgeBase
+from mlncla.store import KnowledgeBase, verify_file
+from mlncla.store.connections import Connections, StoreHooks, StoreOptions
+from mlncla.store.schema import check_file, quick_check
 
 STEPS = 40
 SEEN = (40, 20_000)
+MANY = 1_000
+REPEAT = 7
+
+
+def _median(function: Any) -> float:
+    times = []
+    for _ in range(REPEAT):
+        started = time.perf_counter()
+        function()
+        times.append(time.perf_counter() - started)
+    return statistics.median(times)
+
+
+def _open_costs(path: Path) -> dict[str, Any]:
+    """Seconds to open ``path`` with its checks, and what each part costs."""
+
+    def unchecked() -> None:  # what opening did before the checks: the schema version
+        connection = sqlite3.connect(path)
+        connection.execute("SELECT value FROM meta WHERE key = 'schema_version'").fetchone()
+        connection.close()
+
+    def quick() -> None:
+        connection = sqlite3.connect(path)
+        quick_check(connection, path)
+        connection.close()
+
+    def checks() -> None:
+        connections = Connections(path, StoreOptions(), StoreHooks())
+        check_file(connections)
+        connections.close()
+
+    started = time.perf_counter()
+    result = verify_file(path)
+    verify = time.perf_counter() - started
+    assert result.sound, result.problems
+    with KnowledgeBase.open(path) as kb:
+        steps = kb.step + 1
+    return {
+        "steps": steps,
+        "file_bytes": path.stat().st_size,
+        "open_s": _median(lambda: KnowledgeBase.open(path).close()),
+        "open_unchecked_s": _median(unchecked),
+        "quick_check_s": _median(quick),
+        "checks_s": _median(checks),
+        "read_last_knowledge_s": _median(lambda: _last_knowledge(path)),
+        "verify_s": verify,
+    }
+
+
+def _last_knowledge(path: Path) -> None:
+    with KnowledgeBase.open(path) as kb:
+        kb.knowledge()
+
+
+def _print_open(label: str, row: dict[str, Any]) -> None:
+    print(
+        f"{label}: open {row['open_s'] * 1000:.1f} ms "
+        f"(unchecked {row['open_unchecked_s'] * 1000:.2f} ms; "
+        f"quick check {row['quick_check_s'] * 1000:.1f} ms) for {row['steps']:,} steps, "
+        f"{row['file_bytes'] / 1e6:.1f} MB; open + read the last knowledge "
+        f"{row['read_last_knowledge_s'] * 1000:.0f} ms; verify {row['verify_s']:.1f} s"
+    )
 
 
 def _renamed(database: Database, prefix: str) -> Database:
@@ -77,6 +149,13 @@ def main() -> None:
                     grown[seen].clear()
         for kb in kbs.values():
             kb.close()
+        opens = {seen: _open_costs(kbs[seen].path) for seen in SEEN}
+        print(f"bringing a knowledge base to {MANY:,} steps ...")
+        many = KnowledgeBase.create(Path(folder) / "many.sqlite", data.mln, config)
+        for k in range(MANY - 1):
+            many.learn(databases=[_renamed(data.synthetic(5, seed=10_000 + k), f"M{k}_")])
+        many.close()
+        opens[MANY] = _open_costs(many.path)
     rows = []
     for seen in SEEN:
         row = {
@@ -92,7 +171,9 @@ def main() -> None:
             },
             "bytes_per_step": statistics.mean(grown[seen]),
         }
+        row["open"] = opens[seen]
         rows.append(row)
+        _print_open(f"{seen:>6,} objects seen", opens[seen])
         print(
             f"{seen:>6,} objects seen: step {row['step_in_memory']['median_s'] * 1000:6.1f} ms "
             f"in memory, {row['step_stored']['median_s'] * 1000:6.1f} ms stored "
@@ -104,6 +185,8 @@ def main() -> None:
         ratio = large[kind]["median_s"] / small[kind]["median_s"]
         print(f"{kind}: 20,000 / 40 = {ratio:.2f} (target <= 1.2)")
         large[f"{kind}_ratio_to_40"] = ratio
+    rows.append({"objects_seen": 40 + 5 * (MANY - 1), "steps": MANY, "open": opens[MANY]})
+    _print_open(f"{MANY:,} steps", opens[MANY])
     print(f"wrote {write_report('kb_scale', rows)}")
 
 

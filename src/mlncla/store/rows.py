@@ -146,6 +146,21 @@ class StoredStep:
                 path, f"step {self.number}", f"its {column} does not decode ({error})"
             ) from error
 
+    def decompress(self, path: Path) -> None:
+        """Check that the compressed report and knowledge decompress (zlib checks its own
+        Adler-32 of the data): the cheap half of :meth:`decode`, without the JSON parse,
+        which every reader of the data does anyway (with the same typed errors)."""
+        for column in ("report", "knowledge"):
+            value = getattr(self, column)
+            if not isinstance(value, bytes):
+                continue
+            try:
+                zlib.decompress(value)
+            except zlib.error as error:
+                raise damaged(
+                    path, f"step {self.number}", f"its {column} does not decode ({error})"
+                ) from error
+
     def rebuild(self, path: Path, base: KnowledgeList | None) -> KnowledgeList:
         """This step's knowledge: its snapshot, or its delta applied to ``base`` (its base
         step's knowledge; None for a snapshot)."""

@@ -10,8 +10,8 @@ Schema (version 5)::
 
 Opening a file runs SQLite's ``PRAGMA quick_check`` (the b-trees and their pages are
 sound: a truncated or overwritten page is found here), checks the ``meta`` table's checksum
-and decodes the last step after checking its checksum (:func:`check_file`). Older steps
-are checked whenever they are read, and all of them by ``mlncla kb verify``.
+and the last step's, and decompresses the last step (:func:`check_file`). Older steps are
+checked whenever they are read, and all of them by ``mlncla kb verify``.
 """
 
 from __future__ import annotations
@@ -177,8 +177,11 @@ def check_file(connections: Connections) -> None:
             raise damaged(path, "table steps", "it holds no step (not even step 0)")
         row = read_step(connection, path, last)
     assert row is not None  # the last step exists
-    for column in ("inputs", "report", "knowledge"):
-        row.decode(path, column)
+    # Decompressed, not parsed: parsing the last step's report and knowledge would cost
+    # 10-50 ms, and every command that reads them parses them anyway (benchmarks/
+    # bench_kb_scale.py measures the open).
+    row.decode(path, "inputs")
+    row.decompress(path)
 
 
 def _upgrade(connections: Connections) -> None:
