@@ -9,10 +9,12 @@ synthetic objects, alternating between the two so that a busy machine slows both
 Reported: median and maximum step time, and the bytes each step adds to the file.
 
 Then the cost of opening each file (``KnowledgeBase.open``: SQLite's quick check, the meta
-checksum, the last step's checksum and decoding), split into its parts and next to an open
-without checks and a full ``verify_file``; also for a knowledge base of ``MANY`` steps of 5
-objects each. The files were just written, so they are in the page cache (a cold read of
-the file from disk adds the time to read it once).
+checksum, the last step's checksum and decompression), split into its parts and next to an
+open without checks and a full ``verify_file``; also for a knowledge base of ``MANY`` steps
+of 5 objects each, whose file is above ``StoreOptions.quick_check_bytes``: opened with the
+bounded check, and with a full quick check for comparison. The files were just written,
+so they are in the page cache (a cold read of the file from disk adds the time to read it
+once).
 """
 
 from __future__ import annotations
@@ -40,6 +42,7 @@ STEPS = 40
 SEEN = (40, 20_000)
 MANY = 1_000
 REPEAT = 7
+FULL_QUICK_CHECK = StoreOptions(quick_check_bytes=1 << 60)
 
 
 def _median(function: Any) -> float:
@@ -79,6 +82,9 @@ def _open_costs(path: Path) -> dict[str, Any]:
         "steps": steps,
         "file_bytes": path.stat().st_size,
         "open_s": _median(lambda: KnowledgeBase.open(path).close()),
+        "open_full_quick_check_s": _median(
+            lambda: KnowledgeBase.open(path, options=FULL_QUICK_CHECK).close()
+        ),
         "open_unchecked_s": _median(unchecked),
         "quick_check_s": _median(quick),
         "checks_s": _median(checks),
@@ -95,6 +101,7 @@ def _last_knowledge(path: Path) -> None:
 def _print_open(label: str, row: dict[str, Any]) -> None:
     print(
         f"{label}: open {row['open_s'] * 1000:.1f} ms "
+        f"(full quick check {row['open_full_quick_check_s'] * 1000:.1f} ms) "
         f"(unchecked {row['open_unchecked_s'] * 1000:.2f} ms; "
         f"quick check {row['quick_check_s'] * 1000:.1f} ms) for {row['steps']:,} steps, "
         f"{row['file_bytes'] / 1e6:.1f} MB; open + read the last knowledge "

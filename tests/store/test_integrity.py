@@ -258,3 +258,28 @@ def test_verify_of_a_missing_file_or_a_foreign_one(tmp_path: Path) -> None:
     _sql(foreign, "CREATE TABLE notes (text TEXT)")
     with pytest.raises(KnowledgeBaseError, match="is not an mlncla knowledge base"):
         verify_file(foreign)
+
+
+def _orphan_page(path: Path) -> None:
+    """Append a page no table uses (and count it in the header): every row still reads
+    well, only SQLite's quick check sees it."""
+    data = bytearray(path.read_bytes())
+    page_size = int.from_bytes(data[16:18], "big")
+    pages = int.from_bytes(data[28:32], "big")
+    assert len(data) == pages * page_size
+    data[28:32] = (pages + 1).to_bytes(4, "big")
+    path.write_bytes(bytes(data) + bytes(page_size))
+
+
+def test_the_quick_check_on_opening_is_bounded_by_the_file_size(kb_path: Path) -> None:
+    _orphan_page(kb_path)
+    message = _damage(kb_path).message
+    assert message.startswith(f"{kb_path} is damaged: the SQLite file: SQLite's quick check ")
+    assert "is never used" in message
+    # Above StoreOptions.quick_check_bytes only the meta table is checked on opening; the
+    # steps are checked as they are read (sound here), and verify checks the whole file.
+    with KnowledgeBase.open(kb_path, options=StoreOptions(quick_check_bytes=0)) as kb:
+        assert kb.step == 3 and len(kb.history()) == 4
+    result = verify_file(kb_path)
+    assert not result.sound and all(step.sound for step in result.steps)
+    assert "is never used" in result.problems[0]

@@ -144,6 +144,8 @@ def test_bad_options_are_rejected() -> None:
         StoreOptions(timeout=-2)
     with pytest.raises(OptionError, match="snapshot_interval must be an integer >= 1, got 0"):
         StoreOptions(snapshot_interval=0)
+    with pytest.raises(OptionError, match="quick_check_bytes must be an integer >= 0, got -1"):
+        StoreOptions(quick_check_bytes=-1)
 
 
 def test_a_step_that_fails_before_its_commit_is_neither_stored_nor_cached(

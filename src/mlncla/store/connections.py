@@ -40,6 +40,12 @@ class StoreOptions:
         A step stores what it changed; every ``snapshot_interval``-th step stores the whole
         knowledge instead, which bounds the work to read a step (at most that many
         changes applied) at the price of one larger write in that many.
+    quick_check_bytes
+        Opening a file of at most this many bytes runs SQLite's ``PRAGMA quick_check`` on
+        all of it (about 3 ms per MB: 0.15-0.2 s for 1,000 steps, 51 MB); a larger file
+        has only its ``meta`` table quick-checked on opening, and the pages of the steps
+        table are checked as they are read (SQLite checks every page it reads, the rows'
+        checksums the rest). ``mlncla kb verify`` checks everything whatever the size.
 
     >>> StoreOptions(retries=-1)
     Traceback (most recent call last):
@@ -50,6 +56,7 @@ class StoreOptions:
     retries: int = 3
     timeout: float = 30.0
     snapshot_interval: int = 32
+    quick_check_bytes: int = 16 << 20
 
     def __post_init__(self) -> None:
         validate(
@@ -57,6 +64,7 @@ class StoreOptions:
             retries=Integer(low=0),
             timeout=Real(low=0),  # seconds
             snapshot_interval=Integer(low=1),
+            quick_check_bytes=Integer(low=0),
         )
 
 

@@ -107,15 +107,17 @@ def _seal(connection: sqlite3.Connection, path: Path) -> None:
     write_meta_checksum(connection)
 
 
-def quick_check(connection: sqlite3.Connection, path: Path) -> None:
-    """SQLite's ``PRAGMA quick_check``: every b-tree page of the file is well formed.
+def quick_check(connection: sqlite3.Connection, path: Path, table: str | None = None) -> None:
+    """SQLite's ``PRAGMA quick_check``: every b-tree page of the file (or of ``table``) is
+    well formed.
 
     Raises
     ------
     KnowledgeBaseDamagedError
         With SQLite's first findings, if it is not.
     """
-    rows = [str(message) for (message,) in connection.execute("PRAGMA quick_check(4)")]
+    pragma = "PRAGMA quick_check(4)" if table is None else f"PRAGMA quick_check({table})"
+    rows = [str(message) for (message,) in connection.execute(pragma)]
     if rows != ["ok"]:
         lines = [line for row in rows for line in row.splitlines() if not line.startswith("***")]
         more = f" (and {len(lines) - 3} more)" if len(lines) > 3 else ""
@@ -142,11 +144,21 @@ def check_file(connections: Connections) -> None:
         The file fails a check; the message names the part and what failed.
     """
     path = connections.path
-    if path.stat().st_size == 0:
+    size = path.stat().st_size
+    if size == 0:
         raise damaged(path, "the file", "it is empty (0 bytes): truncated, or never written")
+    wal = Path(f"{path}-wal")
+    # Without a -wal file, a file shorter than its header says was cut short. (With one,
+    # a checkpoint cut short by a crash leaves the same, and the -wal file mends it.)
+    note = "" if wal.exists() and wal.stat().st_size > 0 else truncation_note(path)
+    if note:
+        raise damaged(path, "the SQLite file", note.removeprefix("; "))
     with connections.guard("opening the knowledge base"):
         connection = connections.get()
-        quick_check(connection, path)
+        if size <= connections.options.quick_check_bytes:
+            quick_check(connection, path)
+        else:  # bounded: see StoreOptions.quick_check_bytes
+            quick_check(connection, path, table="meta")
         found_tables = tables(connection)
         if not found_tables & {"meta", "steps"}:
             raise KnowledgeBaseError(
