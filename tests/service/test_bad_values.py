@@ -126,3 +126,10 @@ def test_decoding_lists_at_most_the_first_problems() -> None:
             "the request does not match the schema: " + problem
         ), (body[:40], raised.value.message)
         assert raised.value.hint == "see the request schemas at /docs"
+
+
+def test_a_damaged_knowledge_base_is_a_server_error_not_the_clients() -> None:
+    from mlncla.service.errors import status_of
+    from mlncla.store import KnowledgeBaseDamagedError
+
+    assert status_of(KnowledgeBaseDamagedError("robot.kb is damaged: step 3")) == 500

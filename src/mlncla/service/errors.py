@@ -12,6 +12,7 @@ from mlncla.service.decode import RequestSchemaError
 from mlncla.service.inputs import ServiceNotFoundError
 from mlncla.store import (
     KnowledgeBaseBusyError,
+    KnowledgeBaseDamagedError,
     KnowledgeBaseError,
     KnowledgeBaseFullError,
     KnowledgeBaseReadOnlyError,
@@ -46,6 +47,7 @@ class HostNotAllowedError(MlnclaError, PermissionError):
 
 _STATUS: list[tuple[type[MlnclaError], int]] = [
     (StepConflictError, 409),
+    (KnowledgeBaseDamagedError, 500),  # the stored file's fault: never an answer
     (KnowledgeBaseBusyError, 503),
     (KnowledgeBaseReadOnlyError, 503),
     (KnowledgeBaseFullError, 507),
