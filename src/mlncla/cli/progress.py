@@ -5,9 +5,10 @@ from __future__ import annotations
 import sys
 from collections.abc import Iterator
 from contextlib import contextmanager
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
-from tqdm import tqdm
+if TYPE_CHECKING:
+    from tqdm import tqdm
 
 __all__ = ["Progress", "progress_bar"]
 
@@ -26,6 +27,8 @@ def progress_bar(description: str, *, unit: str = "it") -> Iterator[Progress]:
         if not enabled:
             return
         if not shown:
+            from tqdm import tqdm  # imported with the first bar: 0.1 s less per command
+
             shown.append(
                 tqdm(total=total, desc=description, file=sys.stderr, leave=False, unit=unit)
             )

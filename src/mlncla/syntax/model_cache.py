@@ -27,7 +27,7 @@ from mlncla.model.mln import MLN
 from mlncla.user_cache import user_cache_dir
 from mlncla.version import __version__
 
-__all__ = ["cached_model", "grammar_cache", "model_cache_dir"]
+__all__ = ["cached_model", "cached_only", "grammar_cache", "model_cache_dir"]
 
 log = logging.getLogger(__name__)
 
@@ -70,16 +70,19 @@ def model_cache_dir() -> Path | None:
     return user_cache_dir("models")
 
 
-def cached_model(path: Path, text: str, parse: Callable[[], MLN]) -> MLN:
-    """``parse()``, or the MLN it gave last time for this path and text."""
+def _entry(path: Path, text: str) -> Path | None:
+    """The cache file of this path and text; None if the file is not cached at all."""
     folder = model_cache_dir()
     if folder is None or "#include" in text:
-        return parse()
+        return None
     key = hashlib.sha256()
     for part in (_grammar_digest(), str(path.resolve()), text):
         key.update(part.encode("utf-8", "surrogatepass"))
         key.update(b"\0")
-    entry = folder / f"{key.hexdigest()}.pickle"
+    return folder / f"{key.hexdigest()}.pickle"
+
+
+def _load(entry: Path) -> MLN | None:
     if entry.is_file():
         try:
             with entry.open("rb") as handle:
@@ -88,8 +91,26 @@ def cached_model(path: Path, text: str, parse: Callable[[], MLN]) -> MLN:
                 return found
         except Exception as error:  # any unreadable entry is a miss
             log.debug("ignoring the cached model %s: %s", entry, error)
+    return None
+
+
+def cached_only(path: Path, text: str) -> MLN | None:
+    """The MLN kept for this path and text, or None (without parsing: the caller need
+    not load the parser for a hit)."""
+    entry = _entry(path, text)
+    return None if entry is None else _load(entry)
+
+
+def cached_model(path: Path, text: str, parse: Callable[[], MLN]) -> MLN:
+    """``parse()``, or the MLN it gave last time for this path and text."""
+    entry = _entry(path, text)
+    if entry is None:
+        return parse()
+    found = _load(entry)
+    if found is not None:
+        return found
     mln = parse()  # (a parse error propagates: nothing is stored)
-    _store(folder, entry, mln)
+    _store(entry.parent, entry, mln)
     return mln
 
 

@@ -4,9 +4,11 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from lark import Token
-from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken
+if TYPE_CHECKING:  # lark is imported only where a grammar parses (not for plain .db files)
+    from lark import Token
+    from lark.exceptions import UnexpectedInput
 
 from mlncla.errors import InputFileError, MlnSyntaxError, SourceSpan, UnsupportedSyntaxError
 
@@ -116,6 +118,8 @@ def _arithmetic_error(span: SourceSpan) -> UnsupportedSyntaxError:
 
 def syntax_error(source: SourceText, error: UnexpectedInput) -> MlnSyntaxError:
     """Translate a lark parse failure into an :class:`MlnSyntaxError` with a caret."""
+    from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedToken
+
     line = getattr(error, "line", None) or 1
     column = getattr(error, "column", None) or 1
     if isinstance(error, UnexpectedCharacters | UnexpectedToken):
