@@ -94,6 +94,14 @@ def register(commands: Any) -> None:
         action="store_true",
         help="each -t file is its own world (no shared constants)",
     )
+    parser.add_argument(
+        "--blas-threads",
+        type=int,
+        default=1,
+        metavar="N",
+        help="threads BLAS may use while learning (default 1: the matrices are small and more "
+        "threads only spin; 0: as BLAS is configured, e.g. by OPENBLAS_NUM_THREADS)",
+    )
     parser.add_argument("-o", "--output", type=Path, default=None, metavar="LEARNED.mln")
     parser.set_defaults(run=run)
 
@@ -119,6 +127,7 @@ def run(args: argparse.Namespace) -> int:
             max_iterations=args.max_iterations,
             add_units=bool(args.add_unit_clauses),
             separate_databases=args.multiple_databases,
+            blas_threads=args.blas_threads or None,
             progress=lambda i, _value: bar(i, args.max_iterations),
         )
     if args.output is not None:

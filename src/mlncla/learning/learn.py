@@ -21,6 +21,7 @@ from mlncla.learning.objective import Objective, Penalized
 from mlncla.learning.optimizers import OPTIMIZERS, OptimizerOptions
 from mlncla.learning.options import PRIOR_MEANS, LearningOptions
 from mlncla.learning.pll import PseudoLikelihood
+from mlncla.learning.threads import blas_threads
 from mlncla.logic.analysis import predicates as formula_predicates
 from mlncla.logic.formula import Atom, Variable
 from mlncla.model.evidence import Database
@@ -182,6 +183,20 @@ def learn_weights(
     """
     started = time.perf_counter()
     options = resolve(LearningOptions, options, overrides)
+    with blas_threads(options.blas_threads):
+        return _learn(mln, databases, query, options, fixed, prior_precision, progress, started)
+
+
+def _learn(
+    mln: MLN,
+    databases: Sequence[Database],
+    query: Iterable[str],
+    options: LearningOptions,
+    fixed: Iterable[int],
+    prior_precision: ArrayLike | None,
+    progress: Callable[[int, float], None] | None,
+    started: float,
+) -> LearningResult:
     method = options.method
     query = list(dict.fromkeys(query))
     for name in query:

@@ -37,7 +37,6 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.optimize import minimize
 
 from mlncla.learning.objective import Penalized
 from mlncla.registry import Registry
@@ -84,6 +83,10 @@ def lbfgs(
 
     if len(x0) == 0:
         return OptimizerResult(x0, [problem.value_and_gradient(x0)[0]], True, 0, 0.0)
+    # Imported here: scipy.optimize costs about 0.3 s of start-up, which the other
+    # optimizers (discriminative learning's pscg among them) do without.
+    from scipy.optimize import minimize
+
     result = minimize(
         negative,
         x0,

@@ -94,6 +94,9 @@ class LearningOptions:
         counts otherwise); ``"none"`` (default) skips it.
     learning_rate
         Step size of the fixed-rate optimizers (``perceptron``, ``adagrad``); None: 0.01.
+    blas_threads
+        Threads BLAS may use while learning (default 1: its matrices are small, and more
+        threads spin; see :mod:`mlncla.learning.threads`); None: as BLAS is configured.
 
     >>> LearningOptions(method="generative").resolved_optimizer
     'lbfgs'
@@ -114,6 +117,7 @@ class LearningOptions:
     seed: int = 0
     curvature: str = "none"
     learning_rate: float | None = None
+    blas_threads: int | None = 1
 
     def __post_init__(self) -> None:
         validate(
@@ -133,6 +137,7 @@ class LearningOptions:
             seed=Integer(),
             curvature=OneOf(*CURVATURES),
             learning_rate=Real(low=0.0, open_low=True, optional=True),
+            blas_threads=Integer(low=1, optional=True),
         )
         # arrays are kept as tuples: the options stay hashable and comparable
         for name in ("prior_stdev", "prior_mean"):
