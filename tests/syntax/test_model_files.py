@@ -16,13 +16,18 @@ LOAD = (
     "import sys\n"
     "from mlncla.syntax import load_mln\n"
     "mln = load_mln(sys.argv[1])\n"
+    "if len(sys.argv) > 2:\n"
+    "    from mlncla.syntax import save_mln\n"
+    "    save_mln(mln, sys.argv[1])\n"
     "print(len(mln), 'lark' in sys.modules)\n"
 )
 
 
-def _load_in_a_fresh_process(path: Path, env: dict[str, str] | None = None) -> str:
+def _load_in_a_fresh_process(
+    path: Path, env: dict[str, str] | None = None, *, save: bool = False
+) -> str:
     run = subprocess.run(
-        [sys.executable, "-c", LOAD, str(path)],
+        [sys.executable, "-c", LOAD, str(path), *(["save"] if save else [])],
         capture_output=True,
         text=True,
         check=True,
@@ -35,6 +40,7 @@ def test_a_cached_model_loads_without_the_parser(tmp_path: Path) -> None:
     path = tmp_path / "m.mln"
     save_mln(parse_mln("p = {A, B}\nS(p)\nC(p)\n1.5 !S(x) v C(x)\n0.5 S(x)\n"), path)
     assert _load_in_a_fresh_process(path) == "2 False"
+    assert _load_in_a_fresh_process(path, save=True) == "2 False"  # the same text: a hit
     assert load_mln(path) == parse_mln(path.read_text())
 
 

@@ -23,7 +23,6 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import NDArray
 from scipy.sparse import csr_matrix, vstack
-from scipy.special import expit
 
 from mlncla.errors import HardConstraintError, MlnclaError
 from mlncla.grounding import GroundNetwork, ground
@@ -31,7 +30,7 @@ from mlncla.logic.formula import Constant
 from mlncla.logic.transform import substitute
 from mlncla.model.evidence import Evidence
 from mlncla.model.mln import MLN
-from mlncla.numeric import softplus
+from mlncla.numeric import logistic, softplus
 
 __all__ = ["PseudoLikelihood", "flip_deltas"]
 
@@ -322,20 +321,20 @@ class PseudoLikelihood:
         z = self.delta @ w
         value = -float(np.dot(self.atom_weight, softplus(z)))
         # delta.T is a CSC view of the same arrays: no transposed copy is kept.
-        return value, -(self.delta.T @ (self.atom_weight * expit(z)))
+        return value, -(self.delta.T @ (self.atom_weight * logistic(z)))
 
     def hessian_vector(self, w: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]:
-        s = expit(self.delta @ w)
+        s = logistic(self.delta @ w)
         hv = self.delta.T @ (self.atom_weight * s * (1 - s) * (self.delta @ v))
         return -np.asarray(hv, dtype=np.float64)
 
     def hessian_matrix(self, w: NDArray[np.float64]) -> NDArray[np.float64]:
-        s = expit(self.delta @ w)
+        s = logistic(self.delta @ w)
         weighted = self.delta.multiply((self.atom_weight * s * (1 - s))[:, None]).tocsr()
         return -np.asarray((self.delta.T @ weighted).toarray(), dtype=np.float64)
 
     def hessian_diagonal(self, w: NDArray[np.float64]) -> NDArray[np.float64]:
-        s = expit(self.delta @ w)
+        s = logistic(self.delta @ w)
         squared = csr_matrix(
             (self.delta.data**2, self.delta.indices, self.delta.indptr), shape=self.delta.shape
         )

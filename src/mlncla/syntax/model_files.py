@@ -13,10 +13,11 @@ from pathlib import Path
 from mlncla.errors import MlnclaError
 from mlncla.model.mln import MLN
 from mlncla.model.signature import Signature
-from mlncla.syntax.model_cache import cached_only
+from mlncla.syntax.model_cache import cached_only, model_cache_dir
+from mlncla.syntax.printer import format_mln
 from mlncla.syntax.source import read_source
 
-__all__ = ["load_mln"]
+__all__ = ["load_mln", "save_mln"]
 
 
 def load_mln(path: str | Path, *, signature: Signature | None = None) -> MLN:
@@ -40,3 +41,19 @@ def load_mln(path: str | Path, *, signature: Signature | None = None) -> MLN:
     from mlncla.syntax.mln_parser import load_mln as parse_file
 
     return parse_file(path, signature=signature)
+
+
+def save_mln(mln: MLN, path: str | Path) -> None:
+    """Write ``mln`` with one formula per line (``+`` templates expanded, as Alchemy's
+    ``learnwts`` writes them), and keep its parse in the model cache: the first
+    :func:`load_mln` of the file is then as fast as the later ones (the parser is
+    imported only if the text is not in the cache already).
+
+    Raises
+    ------
+    OSError
+        The file cannot be written.
+    """
+    Path(path).write_text(format_mln(mln, expand=True))
+    if model_cache_dir() is not None:
+        load_mln(path)

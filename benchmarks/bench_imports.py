@@ -1,0 +1,178 @@
+"""What each command imports, and what its whole process costs (start-up included).
+
+    python benchmarks/bench_imports.py            # writes results/imports.json
+    python benchmarks/bench_imports.py --quick    # 3 runs per command instead of 7
+    PYTHONPATH=/path/to/old/src python benchmarks/bench_imports.py --baseline
+                                  # an older mlncla: results/imports-baseline.json
+
+For each command: the number of modules of scipy, lark, numba, llvmlite and tqdm in
+``sys.modules`` at exit (one run through a wrapper that prints them), and the median over
+the runs of the whole process's CPU seconds (user + sys of the child, from
+``resource.getrusage``) and wall seconds. CPU is the fair figure on a machine shared with
+other work; the report keeps the load average the runs saw. Also: reading the smokers
+evidence at 10,000 people (53,037 lines) in process, with the plain-line reader and with
+the grammar alone, and ``learn -g`` with one BLAS thread (the default) and with BLAS's own
+thread count.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+sys.path.insert(0, str(Path(__file__).parent))
+from common import run_process, write_report
+
+from mlncla.datasets import dataset_path
+
+# "python -m mlncla" rather than the console script, so that PYTHONPATH picks the source
+MLNCLA = [sys.executable, "-m", "mlncla"]
+PACKAGES = ("scipy", "lark", "numba", "llvmlite", "tqdm")
+WRAPPER = """
+import atexit, json, sys
+def _report():
+    counts = {p: sum(1 for m in list(sys.modules) if m == p or m.startswith(p + "."))
+              for p in %r}
+    with open(%r, "w") as handle:
+        json.dump(counts, handle)
+atexit.register(_report)
+sys.argv = ["mlncla", *sys.argv[1:]]
+from mlncla.cli import main
+sys.exit(main())
+"""
+READ = """
+import sys, time
+sys.path.insert(0, {benchmarks!r})
+from bench_grounding_scale import smokers_evidence
+from mlncla.syntax.db_grammar import parse_with_grammar
+from mlncla.syntax.db_parser import parse_database
+from mlncla.syntax.source import SourceText
+text = smokers_evidence(10_000)
+for name, read in (("plain", lambda: parse_database(text)),
+                   ("grammar", lambda: parse_with_grammar(SourceText(text)))):
+    runs = []
+    for _ in range({repeat} if name == "plain" else 3):
+        started = time.process_time()
+        database = read()
+        runs.append(time.process_time() - started)
+    print(name, len(database), min(runs), sorted(runs)[len(runs) // 2])
+"""
+
+
+def _imports(arguments: list[str], env: dict[str, str] | None) -> dict[str, int]:
+    with tempfile.TemporaryDirectory() as folder:
+        report = Path(folder) / "modules.json"
+        code = WRAPPER % (PACKAGES, str(report))
+        subprocess.run(
+            [sys.executable, "-c", code, *arguments],
+            check=True,
+            capture_output=True,
+            env={**os.environ, **(env or {})},
+        )
+        counts: dict[str, int] = json.loads(report.read_text())
+        return counts
+
+
+def _command(
+    case: str, arguments: list[str], repeat: int, env: dict[str, str] | None = None
+) -> dict[str, Any]:
+    runs = [run_process([*MLNCLA, *arguments], env) for _ in range(repeat)]
+    return {
+        "case": case,
+        "command": "mlncla " + " ".join(arguments),
+        "env": env or {},
+        "cpu_s": statistics.median(run["cpu_s"] for run in runs),
+        "cpu_min_s": min(run["cpu_s"] for run in runs),
+        "wall_s": statistics.median(run["wall_s"] for run in runs),
+        "modules": _imports(arguments, env),
+        "load_average": os.getloadavg()[0],
+    }
+
+
+def _reading(repeat: int, baseline: bool) -> list[dict[str, Any]]:
+    code = READ.format(benchmarks=str(Path(__file__).parent), repeat=repeat)
+    if baseline:  # no plain-line reader: parse_database is the grammar
+        code = code.replace("from mlncla.syntax.db_grammar", "# ").replace(
+            '("grammar", lambda: parse_with_grammar(SourceText(text)))', ""
+        )
+    output = subprocess.run(
+        [sys.executable, "-c", code], check=True, capture_output=True, text=True
+    ).stdout
+    rows = []
+    for line in output.splitlines():
+        name, literals, best, median = line.split()
+        rows.append(
+            {
+                "case": f"read smokers N = 10,000 evidence ({literals} literals), "
+                + ("parse_database (the grammar)" if baseline else name),
+                "cpu_s": float(median),
+                "cpu_min_s": float(best),
+                "target_s": 0.5 if name == "plain" else None,
+                "load_average": os.getloadavg()[0],
+            }
+        )
+    return rows
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--quick", action="store_true", help="3 runs per command, not 7")
+    parser.add_argument(
+        "--baseline", action="store_true", help="an mlncla without the plain-line reader"
+    )
+    options = parser.parse_args()
+    repeat, baseline = (3 if options.quick else 7), options.baseline
+    data = dataset_path("zhu2014")
+    rows: list[dict[str, Any]] = []
+    with tempfile.TemporaryDirectory() as folder_name:
+        folder = Path(folder_name)
+        model, train, test = (str(data / n) for n in ("affordance.mln", "train.db", "test.db"))
+        learned = str(folder / "learned.mln")
+        learn = ["learn", model, "-t", train, "-q", "HasAffordance"]
+        subprocess.run([*MLNCLA, *learn, "-o", learned], check=True, capture_output=True)
+        infer = ["infer", learned, "-e", test, "-q", "HasAffordance", "-o", str(folder / "r")]
+        rows.append(_command("infer, learned model, model cache warm", infer, repeat))
+        rows.append(
+            _command(
+                "infer, learned model, model cache off", infer, repeat, {"MLNCLA_MODEL_CACHE": "0"}
+            )
+        )
+        rows.append(_command("learn -d, 40 objects", [*learn, "-d", "-o", learned], repeat))
+        generative = [*learn, "-g", "-o", str(folder / "g.mln")]
+        rows.append(_command("learn -g, 40 objects (default)", generative, repeat))
+        if not baseline:
+            rows.append(
+                _command(
+                    "learn -g, 40 objects (--blas-threads 0: BLAS's thread count)",
+                    [*generative, "--blas-threads", "0"],
+                    repeat,
+                )
+            )
+        kb = str(folder / "kb.sqlite")
+        subprocess.run(
+            [*MLNCLA, "kb", "init", "--mln", model, "--query", "HasAffordance", kb],
+            check=True, capture_output=True,
+        )  # fmt: skip
+        subprocess.run([*MLNCLA, "kb", "learn", "--db", train, kb], check=True, capture_output=True)
+        query = ["kb", "query", kb, "-e", test, "-q", "HasAffordance", "-o", str(folder / "k")]
+        rows.append(_command("kb query, after one learning step", query, repeat))
+    rows.extend(_reading(repeat, baseline))
+    for row in rows:
+        shown = {k: round(v, 3) if isinstance(v, float) else v for k, v in row.items()}
+        shown.pop("command", None)
+        print(shown)
+    print(f"wrote {write_report('imports-baseline' if baseline else 'imports', rows)}")
+
+
+if __name__ == "__main__":
+    started = time.perf_counter()
+    main()
+    print(f"{time.perf_counter() - started:.0f} s")
