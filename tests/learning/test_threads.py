@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -36,6 +38,25 @@ def _threads_seen(**options: object) -> list[set[int]]:
 def test_the_optimizer_runs_with_one_blas_thread() -> None:
     seen = _threads_seen()
     assert seen and all(threads <= {1} for threads in seen)
+
+
+def test_blas_loaded_during_learning_is_limited_too() -> None:
+    # In a fresh process lbfgs imports scipy.optimize, and with it scipy's own OpenBLAS,
+    # inside the limited block.
+    code = (
+        "import sys\n"
+        "sys.path.insert(0, sys.argv[1])\n"
+        "import test_threads as t\n"
+        "assert 'scipy.optimize' not in sys.modules\n"
+        "print(sorted(set().union(*t._threads_seen())))\n"
+    )
+    run = subprocess.run(
+        [sys.executable, "-c", code, str(Path(__file__).parent)],
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    assert run.stdout.strip() == "[1]"
 
 
 def test_none_leaves_blas_as_it_is_configured() -> None:

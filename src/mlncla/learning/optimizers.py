@@ -39,6 +39,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mlncla.learning.objective import Penalized
+from mlncla.learning.threads import same_blas_threads
 from mlncla.registry import Registry
 
 __all__ = ["OPTIMIZERS", "OptimizerOptions", "OptimizerResult"]
@@ -87,19 +88,20 @@ def lbfgs(
     # optimizers (discriminative learning's pscg among them) do without.
     from scipy.optimize import minimize
 
-    result = minimize(
-        negative,
-        x0,
-        jac=True,
-        method="L-BFGS-B",
-        callback=callback,
-        options={
-            "maxiter": options.max_iterations,
-            "gtol": options.gradient_tolerance,
-            "ftol": 1e-15,
-            "maxcor": 20,
-        },
-    )
+    with same_blas_threads():  # scipy's own OpenBLAS, loaded just now
+        result = minimize(
+            negative,
+            x0,
+            jac=True,
+            method="L-BFGS-B",
+            callback=callback,
+            options={
+                "maxiter": options.max_iterations,
+                "gtol": options.gradient_tolerance,
+                "ftol": 1e-15,
+                "maxcor": 20,
+            },
+        )
     g = problem.value_and_gradient(result.x)[1]
     norm = float(np.max(np.abs(g))) if len(g) else 0.0
     converged = _converged(problem, result.x, g, -problem.hessian_diagonal(result.x), options)

@@ -5,14 +5,21 @@ default of one thread per core, its threads spin between the calls. On 2 cores,
 generative learning of the affordance model costs 2.80 s of CPU with the default and 1.51 s
 with one thread (whole process; 1,535 ms against 278 ms in process). Learning therefore
 runs with one BLAS thread unless asked otherwise (``LearningOptions.blas_threads``).
+
+A library imported inside the block (scipy.optimize, imported by ``lbfgs`` when it runs,
+brings its own OpenBLAS) is not limited by it: code that imports one there runs its
+calls inside :func:`same_blas_threads`.
 """
 
 from __future__ import annotations
 
 from collections.abc import Iterator
 from contextlib import contextmanager
+from contextvars import ContextVar
 
-__all__ = ["blas_threads"]
+__all__ = ["blas_threads", "same_blas_threads"]
+
+_ACTIVE: ContextVar[int | None] = ContextVar("blas_threads", default=None)
 
 
 @contextmanager
@@ -29,5 +36,17 @@ def blas_threads(limit: int | None) -> Iterator[None]:
         return
     from threadpoolctl import threadpool_limits
 
-    with threadpool_limits(limits=limit, user_api="blas"):
+    token = _ACTIVE.set(limit)
+    try:
+        with threadpool_limits(limits=limit, user_api="blas"):
+            yield
+    finally:
+        _ACTIVE.reset(token)
+
+
+@contextmanager
+def same_blas_threads() -> Iterator[None]:
+    """The limit of the enclosing :func:`blas_threads` block, applied again: to the BLAS
+    libraries loaded since it began (none if there is no such block)."""
+    with blas_threads(_ACTIVE.get()):
         yield
