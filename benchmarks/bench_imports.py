@@ -2,8 +2,10 @@
 
     python benchmarks/bench_imports.py            # writes results/imports.json
     python benchmarks/bench_imports.py --quick    # 3 runs per command instead of 7
+    python benchmarks/bench_imports.py --paired /path/to/old/src
+                                  # each command's runs alternate with an older mlncla's
     PYTHONPATH=/path/to/old/src python benchmarks/bench_imports.py --baseline
-                                  # an older mlncla: results/imports-baseline.json
+                                  # an older mlncla alone: results/imports-baseline.json
 
 For each command: the number of modules of scipy, lark, numba, llvmlite and tqdm in
 ``sys.modules`` at exit (one run through a wrapper that prints them), and the median over
@@ -82,19 +84,36 @@ def _imports(arguments: list[str], env: dict[str, str] | None) -> dict[str, int]
 
 
 def _command(
-    case: str, arguments: list[str], repeat: int, env: dict[str, str] | None = None
+    case: str,
+    arguments: list[str],
+    repeat: int,
+    env: dict[str, str] | None = None,
+    paired: str | None = None,
 ) -> dict[str, Any]:
-    runs = [run_process([*MLNCLA, *arguments], env) for _ in range(repeat)]
-    return {
+    """The figures of one command; with ``paired`` (the ``src`` folder of another mlncla),
+    its runs alternate with that version's, under the same load, as ``before_*``."""
+    versions = {"after": env or {}}
+    if paired is not None:
+        versions["before"] = {**(env or {}), "PYTHONPATH": paired}
+    runs: dict[str, list[dict[str, float]]] = {name: [] for name in versions}
+    for version_env in versions.values():
+        run_process([*MLNCLA, *arguments], version_env)  # warm: caches filled, files read
+    for index in range(repeat):
+        for name in sorted(versions, reverse=index % 2 == 1):
+            runs[name].append(run_process([*MLNCLA, *arguments], versions[name]))
+    row: dict[str, Any] = {
         "case": case,
         "command": "mlncla " + " ".join(arguments),
         "env": env or {},
-        "cpu_s": statistics.median(run["cpu_s"] for run in runs),
-        "cpu_min_s": min(run["cpu_s"] for run in runs),
-        "wall_s": statistics.median(run["wall_s"] for run in runs),
-        "modules": _imports(arguments, env),
         "load_average": os.getloadavg()[0],
     }
+    for name, version_env in versions.items():
+        prefix = "" if name == "after" else "before_"
+        row[prefix + "cpu_s"] = statistics.median(run["cpu_s"] for run in runs[name])
+        row[prefix + "cpu_min_s"] = min(run["cpu_s"] for run in runs[name])
+        row[prefix + "wall_s"] = statistics.median(run["wall_s"] for run in runs[name])
+        row[prefix + "modules"] = _imports(arguments, version_env)
+    return row
 
 
 def _reading(repeat: int, baseline: bool) -> list[dict[str, Any]]:
@@ -128,8 +147,14 @@ def main() -> None:
     parser.add_argument(
         "--baseline", action="store_true", help="an mlncla without the plain-line reader"
     )
+    parser.add_argument(
+        "--paired",
+        metavar="SRC",
+        help="the src folder of another mlncla (e.g. the previous commit's), run in turn "
+        "with this one for each command",
+    )
     options = parser.parse_args()
-    repeat, baseline = (3 if options.quick else 7), options.baseline
+    repeat, baseline, paired = (3 if options.quick else 7), options.baseline, options.paired
     data = dataset_path("zhu2014")
     rows: list[dict[str, Any]] = []
     with tempfile.TemporaryDirectory() as folder_name:
@@ -139,15 +164,20 @@ def main() -> None:
         learn = ["learn", model, "-t", train, "-q", "HasAffordance"]
         subprocess.run([*MLNCLA, *learn, "-o", learned], check=True, capture_output=True)
         infer = ["infer", learned, "-e", test, "-q", "HasAffordance", "-o", str(folder / "r")]
-        rows.append(_command("infer, learned model, model cache warm", infer, repeat))
+        rows.append(_command("infer, learned model, model cache warm", infer, repeat, None, paired))
         rows.append(
             _command(
-                "infer, learned model, model cache off", infer, repeat, {"MLNCLA_MODEL_CACHE": "0"}
+                "infer, learned model, model cache off",
+                infer,
+                repeat,
+                {"MLNCLA_MODEL_CACHE": "0"},
+                paired,
             )
         )
-        rows.append(_command("learn -d, 40 objects", [*learn, "-d", "-o", learned], repeat))
+        discriminative = [*learn, "-d", "-o", str(folder / "d.mln")]
+        rows.append(_command("learn -d, 40 objects", discriminative, repeat, None, paired))
         generative = [*learn, "-g", "-o", str(folder / "g.mln")]
-        rows.append(_command("learn -g, 40 objects (default)", generative, repeat))
+        rows.append(_command("learn -g, 40 objects (default)", generative, repeat, None, paired))
         if not baseline:
             rows.append(
                 _command(
@@ -163,7 +193,7 @@ def main() -> None:
         )  # fmt: skip
         subprocess.run([*MLNCLA, "kb", "learn", "--db", train, kb], check=True, capture_output=True)
         query = ["kb", "query", kb, "-e", test, "-q", "HasAffordance", "-o", str(folder / "k")]
-        rows.append(_command("kb query, after one learning step", query, repeat))
+        rows.append(_command("kb query, after one learning step", query, repeat, None, paired))
     rows.extend(_reading(repeat, baseline))
     for row in rows:
         shown = {k: round(v, 3) if isinstance(v, float) else v for k, v in row.items()}
