@@ -37,6 +37,9 @@ def _parse(source: SourceText) -> Database:
 def _with_grammar_lines(
     source: SourceText, items: list[GroundLiteral | int]
 ) -> tuple[GroundLiteral, ...] | None:
+    """The literals, with the lines the plain reader left (their numbers in ``items``)
+    read by the grammar in one pass over the text with every other line made blank, so
+    that their tokens keep their lines and columns; None if the grammar fails there."""
     left = [item for item in items if isinstance(item, int)]
     if not left:
         return tuple(item for item in items if not isinstance(item, int))
