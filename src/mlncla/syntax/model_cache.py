@@ -27,7 +27,7 @@ from mlncla.model.mln import MLN
 from mlncla.user_cache import user_cache_dir
 from mlncla.version import __version__
 
-__all__ = ["cached_model", "cached_only", "grammar_cache", "model_cache_dir"]
+__all__ = ["cached_model", "cached_only", "grammar_cache", "is_cached", "model_cache_dir"]
 
 log = logging.getLogger(__name__)
 
@@ -99,6 +99,12 @@ def cached_only(path: Path, text: str) -> MLN | None:
     not load the parser for a hit)."""
     entry = _entry(path, text)
     return None if entry is None else _load(entry)
+
+
+def is_cached(path: Path, text: str) -> bool:
+    """Whether an entry is kept for this path and text (not whether it can be read)."""
+    entry = _entry(path, text)
+    return entry is not None and entry.is_file()
 
 
 def cached_model(path: Path, text: str, parse: Callable[[], MLN]) -> MLN:

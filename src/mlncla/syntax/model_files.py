@@ -13,7 +13,7 @@ from pathlib import Path
 from mlncla.errors import MlnclaError
 from mlncla.model.mln import MLN
 from mlncla.model.signature import Signature
-from mlncla.syntax.model_cache import cached_only, model_cache_dir
+from mlncla.syntax.model_cache import cached_only, is_cached, model_cache_dir
 from mlncla.syntax.printer import format_mln
 from mlncla.syntax.source import read_source
 
@@ -54,6 +54,7 @@ def save_mln(mln: MLN, path: str | Path) -> None:
     OSError
         The file cannot be written.
     """
-    Path(path).write_text(format_mln(mln, expand=True))
-    if model_cache_dir() is not None:
+    text = format_mln(mln, expand=True)
+    Path(path).write_text(text)
+    if model_cache_dir() is not None and not is_cached(Path(path), text):
         load_mln(path)
