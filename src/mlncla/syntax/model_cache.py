@@ -24,6 +24,7 @@ from importlib import resources
 from pathlib import Path
 
 from mlncla.model.mln import MLN
+from mlncla.syntax.model_pickle import dump_model
 from mlncla.user_cache import user_cache_dir
 from mlncla.version import __version__
 
@@ -125,7 +126,7 @@ def _store(folder: Path, entry: Path, mln: MLN) -> None:
     try:
         with tempfile.NamedTemporaryFile(dir=folder, suffix=".tmp", delete=False) as handle:
             temporary = Path(handle.name)
-            pickle.dump(mln, handle, protocol=pickle.HIGHEST_PROTOCOL)
+            dump_model(mln, handle)
         os.replace(temporary, entry)  # readers see the whole entry or none
         entries = sorted(folder.glob("*.pickle"), key=lambda p: p.stat().st_mtime)
         for old in entries[:-MAX_ENTRIES]:
