@@ -13,12 +13,21 @@ from pathlib import Path
 from typing import Any
 
 from mlncla.cli.commands import HELP
-from mlncla.cli.options import add_model_arguments, model_path, path_list, predicate_list
+from mlncla.cli.options import (
+    add_atom_limit,
+    add_model_arguments,
+    check_output,
+    model_path,
+    path_list,
+    predicate_list,
+    write_output,
+)
 from mlncla.cli.progress import progress_bar
 from mlncla.errors import SemanticError
 from mlncla.grounding import GroundingOptions
 from mlncla.inference import explain, infer
-from mlncla.inference.engine import METHODS
+from mlncla.inference.assumptions import check_world_options
+from mlncla.inference.engine import METHODS, InferenceOptions
 from mlncla.syntax import load_evidence, load_mln
 from mlncla.syntax.query import parse_query
 
@@ -30,8 +39,9 @@ def register(commands: Any) -> None:
         "infer",
         help=HELP["infer"],
         description="Ground MODEL.mln against the evidence and answer the query (--method "
-        "auto): exactly on components small enough to enumerate; by Gibbs sampling on larger "
-        "ones without hard or near-deterministic formulas; by MC-SAT on the rest. Sampled "
+        "auto): exactly on components small enough to enumerate, or to eliminate within "
+        "--exact-max-table; by Gibbs sampling on others without hard or near-deterministic "
+        "formulas; by MC-SAT on the rest. Sampled "
         "components run several chains; one that has not converged (split-R-hat > 1.1) is "
         "reported as a warning.",
     )
@@ -104,6 +114,14 @@ def register(commands: Any) -> None:
         help="enumerate components with at most this many unknown atoms (default 20)",
     )
     parser.add_argument(
+        "--exact-max-table",
+        type=int,
+        default=InferenceOptions().exact_max_table,
+        metavar="N",
+        help="solve larger components exactly by variable elimination when no table of "
+        "it exceeds N entries (default %(default)s; 0: sample them)",
+    )
+    parser.add_argument(
         "--max-ground-literals",
         type=int,
         default=GroundingOptions().max_literals,
@@ -111,6 +129,7 @@ def register(commands: Any) -> None:
         help="refuse to ground more than about N literals (default %(default)s); the "
         "estimate follows the evidence",
     )
+    add_atom_limit(parser)
     parser.add_argument(
         "-o", "-r", "--output", type=Path, default=None, metavar="OUT", help="(Alchemy's -r)"
     )
@@ -126,7 +145,13 @@ def register(commands: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    grounding = GroundingOptions(max_literals=args.max_ground_literals, merge_formulas=True)
+    grounding = GroundingOptions(
+        max_literals=args.max_ground_literals,
+        max_atoms=args.max_ground_atoms,
+        merge_formulas=True,
+    )
+    if args.output is not None:
+        check_output(args.output)
     mln = load_mln(model_path(args.model, args.input))
     if args.map_positive:
         args.method = "map"
@@ -138,12 +163,14 @@ def run(args: argparse.Namespace) -> int:
             f"query predicate '{queried_closed[0]}' cannot be closed world (-cw)",
             hint="query predicates are always open world; drop it from -cw",
         )
+    check_world_options(mln.signature, predicates, args.closed_world, args.open_world)
     evidence = load_evidence(
         mln,
         args.evidence,
         query=predicates,
         open_world=args.open_world,
         closed_world=args.closed_world,
+        max_atoms=args.max_ground_atoms,
     )
     with progress_bar("sampling") as progress:
         result = infer(
@@ -156,6 +183,7 @@ def run(args: argparse.Namespace) -> int:
             chains=args.chains,
             seed=args.seed,
             exact_max_atoms=args.exact_max_atoms,
+            exact_max_table=args.exact_max_table,
             grounding=grounding,
             progress=progress,
         )
@@ -176,6 +204,7 @@ def run(args: argparse.Namespace) -> int:
                     "probability": e.probability,
                     "log_odds": e.log_odds,
                     "exact": e.exact,
+                    "averaged_over": dict(e.averaged),
                     "terms": [
                         {"formula": t.text, "weight": t.weight, "contribution": t.contribution}
                         for t in e.terms
@@ -191,7 +220,7 @@ def run(args: argparse.Namespace) -> int:
             true_atoms = [n for n, v in zip(result.names(), result.state, strict=True) if v]
             text = "".join(f"{name}\n" for name in true_atoms)
     if args.output is not None:
-        args.output.write_text(text)
+        write_output(args.output, text)
     else:
         sys.stdout.write(text)
     for warning in result.diagnostics.warnings:

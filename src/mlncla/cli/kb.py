@@ -9,13 +9,21 @@ from pathlib import Path
 from typing import Any
 
 from mlncla.cli.commands import HELP
-from mlncla.cli.options import predicate_list
+from mlncla.cli.options import (
+    add_atom_limit,
+    check_output,
+    predicate_list,
+    write_output,
+    writing,
+)
+from mlncla.grounding import GroundingOptions
 from mlncla.inference import explain
 from mlncla.knowledge import COUNT_MODES, PRIOR_MEANS, STRATEGIES, TRAINING_MODES, LearnerConfig
+from mlncla.knowledge.functional import declare_functional
 from mlncla.knowledge.report import report_summary
-from mlncla.store import KnowledgeBase, knowledge_to_json
+from mlncla.store import KnowledgeBase, StoreOptions, Verification, knowledge_to_json, verify_file
 from mlncla.syntax import load_database, load_mln, save_mln
-from mlncla.syntax.printer import format_formula
+from mlncla.syntax.printer import format_declaration, format_formula
 
 __all__ = ["register"]
 
@@ -90,6 +98,22 @@ def register(commands: Any) -> None:
         "joint (together, the others fixed) or online (a few AdaGrad steps); default: the "
         "strategy's own (laplace, laplace-full: joint; online: online; the others: category)",
     )
+    init.add_argument(
+        "--db",
+        type=Path,
+        action="append",
+        default=[],
+        metavar="TRAIN.db",
+        help="initial evidence, learned as step 1 (and what --functional auto looks at)",
+    )
+    init.add_argument(
+        "--functional",
+        default="none",
+        metavar="P,Q|auto|none",
+        help="properties with exactly one value per object, declared '!' (their last "
+        "argument): named, or auto: those every object of the initial evidence (--db) has "
+        "exactly one value of; none (default): the declarations as the MLN writes them",
+    )
     init.set_defaults(run=_init)
 
     learn = sub.add_parser("learn", help="one learning step: new formulas, evidence or both")
@@ -97,6 +121,14 @@ def register(commands: Any) -> None:
     learn.add_argument("--mln", type=Path, default=None, metavar="NEW.mln")
     learn.add_argument("--db", type=Path, action="append", default=[], metavar="STEP.db")
     learn.add_argument("--format", choices=("text", "json"), default="text")
+    learn.add_argument(
+        "--wait",
+        type=_seconds,
+        default=None,
+        metavar="SECONDS",
+        help="wait up to SECONDS for another writer's lock on a busy KB (default 30; 0: fail "
+        "at once)",
+    )
     learn.set_defaults(run=_learn)
 
     query = sub.add_parser("query", help="marginals of query predicates given evidence")
@@ -104,7 +136,25 @@ def register(commands: Any) -> None:
     query.add_argument("-e", "--evidence", type=Path, action="append", required=True)
     query.add_argument("-q", "--query", type=predicate_list, default=None, metavar="PRED[,PRED]")
     query.add_argument("--explain", action="append", default=[], metavar="ATOM")
+    query.add_argument(
+        "--closed-world",
+        type=predicate_list,
+        action="extend",
+        default=[],
+        metavar="PRED[,PRED]",
+        help="evidence predicates whose unlisted atoms are false (absent means false)",
+    )
+    query.add_argument(
+        "--open-world",
+        type=predicate_list,
+        action="extend",
+        default=[],
+        metavar="PRED[,PRED]",
+        help="evidence predicates whose unlisted atoms are unknown and summed over",
+    )
     query.add_argument("-o", "--output", type=Path, default=None)
+    add_atom_limit(query)
+    query.add_argument("--format", choices=("result", "json"), default="result")
     query.set_defaults(run=_query)
 
     show = sub.add_parser("show", help="categories, domain sets and triplets (w, z)")
@@ -127,9 +177,16 @@ def register(commands: Any) -> None:
     export.add_argument("--format", choices=("mln", "json"), default="mln")
     export.set_defaults(run=_export)
 
+    _register_verify(sub)
+
 
 def _init(args: argparse.Namespace) -> int:
     mln = load_mln(args.mln)
+    databases = [load_database(path) for path in args.db]
+    spec = args.functional.strip()
+    mln = declare_functional(
+        mln, spec if spec.lower() in ("auto", "none") else predicate_list(spec), databases
+    )
     config = LearnerConfig(
         strategy=args.strategy,
         query=tuple(args.query),
@@ -144,15 +201,24 @@ def _init(args: argparse.Namespace) -> int:
     )
     with KnowledgeBase.create(args.kb, mln, config) as kb:
         knowledge = kb.knowledge()
+        functional = [
+            format_declaration(p) for p in mln.signature.predicates if p.block is not None
+        ]
         print(
             f"created {args.kb}: {len(knowledge.categories)} categories, "
-            f"{knowledge.triplet_count():,} formulas; {config.describe()}"
+            f"{knowledge.triplet_count():,} formulas; {config.describe()}; "
+            f"functional: {', '.join(functional) or 'none'}"
         )
+        if databases:
+            inputs = {str(p): p.read_text(encoding="utf-8") for p in args.db}
+            report = kb.learn(None, databases, inputs=inputs)
+            print(f"step {report['step']}: {report_summary(report)}")
     return 0
 
 
 def _learn(args: argparse.Namespace) -> int:
-    with KnowledgeBase.open(args.kb) as kb:
+    options = StoreOptions() if args.wait is None else StoreOptions(timeout=args.wait)
+    with KnowledgeBase.open(args.kb, options=options) as kb:
         signature = kb.knowledge().signature
         mln = load_mln(args.mln, signature=signature) if args.mln is not None else None
         databases = [load_database(path) for path in args.db]
@@ -169,17 +235,41 @@ def _learn(args: argparse.Namespace) -> int:
 
 
 def _query(args: argparse.Namespace) -> int:
+    if args.output is not None:
+        check_output(args.output)
+    grounding = GroundingOptions(max_atoms=args.max_ground_atoms, merge_formulas=True)
     with KnowledgeBase.open(args.kb) as kb:
         learner = kb.learner()
         databases = [load_database(path) for path in args.evidence]
-        result = learner.query(databases, query=args.query)
+        result = learner.query(
+            databases,
+            query=args.query,
+            grounding=grounding,
+            closed_world=args.closed_world,
+            open_world=args.open_world,
+        )
+    explanations = [explain(result, atom.replace(" ", "")) for atom in args.explain]
     text = result.format_result()
+    if args.format == "json":
+        payload = {
+            "marginals": result.marginals(),
+            "warnings": list(result.diagnostics.warnings),
+            "diagnostics": result.diagnostics.to_json(),
+            "explanations": [
+                {"atom": e.atom, "text": e.format(), "averaged_over": dict(e.averaged)}
+                for e in explanations
+            ],
+        }
+        text = json.dumps(payload, indent=2) + "\n"
     if args.output is not None:
-        args.output.write_text(text)
+        write_output(args.output, text)
     else:
         sys.stdout.write(text)
-    for atom in args.explain:
-        print(explain(result, atom.replace(" ", "")).format(), file=sys.stderr)
+    for warning in result.diagnostics.warnings:
+        print(f"warning: {warning}", file=sys.stderr)
+    if args.format == "result":
+        for e in explanations:
+            print(e.format(), file=sys.stderr)
     return 0
 
 
@@ -195,7 +285,7 @@ def _show(args: argparse.Namespace) -> int:
     print(f"learning: {config.describe()}")
     print(f"predicates ({len(knowledge.signature.predicates)}):")
     for p in knowledge.signature.predicates:
-        print(f"  {p.name}({', '.join(p.domains)})")
+        print(f"  {format_declaration(p)}{'  (functional)' if p.block is not None else ''}")
     print(f"domains ({len(knowledge.signature.domains)}):")
     for d in knowledge.signature.domains:
         print(f"  {d.name:<16} {len(d):>6,} constants")
@@ -238,11 +328,66 @@ def _undo(args: argparse.Namespace) -> int:
 
 
 def _export(args: argparse.Namespace) -> int:
+    check_output(args.output)
     with KnowledgeBase.open(args.kb) as kb:
         knowledge = kb.knowledge()
     if args.format == "json":
-        args.output.write_text(json.dumps(knowledge_to_json(knowledge), indent=2) + "\n")
+        write_output(args.output, json.dumps(knowledge_to_json(knowledge), indent=2) + "\n")
     else:
-        save_mln(knowledge.to_mln()[0], args.output)
+        with writing(args.output):
+            save_mln(knowledge.to_mln()[0], args.output)
     print(f"wrote {args.output}")
     return 0
+
+
+def _seconds(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not value >= 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"expected a number of seconds >= 0, got {text!r}")
+    return value
+
+
+def _register_verify(sub: Any) -> None:
+    verify = sub.add_parser(
+        "verify",
+        help="check every step of a knowledge base (checksums, decoding, rebuilding)",
+        description="Run SQLite's quick check, then check every step: its checksum, that "
+        "it decodes and that its knowledge rebuilds from the snapshots and deltas. Exit "
+        "status 0 only if all is sound, 1 if anything is damaged.",
+    )
+    verify.add_argument("kb", type=Path, metavar="KB")
+    verify.add_argument("--format", choices=("text", "json"), default="text")
+    verify.set_defaults(run=_verify)
+
+
+def _verify(args: argparse.Namespace) -> int:
+    result = verify_file(args.kb)
+    if args.format == "json":
+        print(json.dumps(result.to_json(), indent=2))
+    else:
+        _print_verification(result)
+    return 0 if result.sound else 1
+
+
+def _print_verification(result: Verification) -> None:
+    for problem in result.problems:
+        print(f"damaged: {problem}")
+    for step in result.steps:
+        state = "ok" if step.sound else f"DAMAGED: {step.problem}"
+        print(f"{step.number:>4}  {step.kind:<5}  {step.stored:<16}  {state}")
+    checks = "checksums, " if result.checksummed else ""
+    if result.sound:
+        print(
+            f"{result.path}: sound: quick check, {checks}decoding and rebuilding of all "
+            f"{len(result.steps)} steps passed"
+        )
+        return
+    damaged = result.damaged_steps
+    steps = f"step{'s' if len(damaged) > 1 else ''} {', '.join(map(str, damaged))}"
+    where = [*(["the file"] if result.problems else []), *([steps] if damaged else [])]
+    print(f"{result.path}: damaged ({' and '.join(where) or 'no steps'})")
+    if not result.checksummed:
+        print("(schema older than version 5: its steps have no checksums yet)")

@@ -13,7 +13,15 @@ from pathlib import Path
 from typing import Any
 
 from mlncla.cli.commands import HELP
-from mlncla.cli.options import add_model_arguments, model_path, path_list, predicate_list
+from mlncla.cli.options import (
+    add_atom_limit,
+    add_model_arguments,
+    check_output,
+    model_path,
+    path_list,
+    predicate_list,
+    writing,
+)
 from mlncla.cli.progress import progress_bar
 from mlncla.learning import OPTIMIZERS, PRIOR_MEANS, learn_weights
 from mlncla.learning.options import METHODS as LEARNING_METHODS
@@ -94,6 +102,7 @@ def register(commands: Any) -> None:
         action="store_true",
         help="each -t file is its own world (no shared constants)",
     )
+    add_atom_limit(parser)
     parser.add_argument(
         "--blas-threads",
         type=int,
@@ -107,6 +116,8 @@ def register(commands: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.output is not None:
+        check_output(args.output)
     mln = load_mln(model_path(args.model, args.input))
     if args.input and args.add_unit_clauses is None:
         print(
@@ -128,10 +139,12 @@ def run(args: argparse.Namespace) -> int:
             add_units=bool(args.add_unit_clauses),
             separate_databases=args.multiple_databases,
             blas_threads=args.blas_threads or None,
+            max_ground_atoms=args.max_ground_atoms,
             progress=lambda i, _value: bar(i, args.max_iterations),
         )
     if args.output is not None:
-        save_mln(result.mln, args.output)  # also warms the parsed-model cache
+        with writing(args.output):
+            save_mln(result.mln, args.output)  # also warms the parsed-model cache
     else:
         sys.stdout.write(format_mln(result.mln, expand=True))
     status = "converged" if result.converged else "NOT converged (raise --max-iterations)"

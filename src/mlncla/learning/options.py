@@ -8,6 +8,7 @@ from typing import Any
 
 from mlncla.learning.optimizers import OPTIMIZERS
 from mlncla.learning.pll import WEIGHTINGS
+from mlncla.model.evidence import MAX_GROUND_ATOMS
 from mlncla.options import Flag, Integer, OneOf, Real, Rule, validate
 
 __all__ = ["CURVATURES", "DEFAULTS", "METHODS", "PRIOR_MEANS", "LearningOptions"]
@@ -97,6 +98,9 @@ class LearningOptions:
     blas_threads
         Threads BLAS may use while learning (default 1: its matrices are small, and more
         threads spin; see :mod:`mlncla.learning.threads`); None: as BLAS is configured.
+    max_ground_atoms
+        Refuse a training world of more ground atoms than this (its atom table is sized
+        before it is allocated; as ``GroundingOptions.max_atoms`` for inference).
 
     >>> LearningOptions(method="generative").resolved_optimizer
     'lbfgs'
@@ -118,6 +122,7 @@ class LearningOptions:
     curvature: str = "none"
     learning_rate: float | None = None
     blas_threads: int | None = 1
+    max_ground_atoms: int = MAX_GROUND_ATOMS
 
     def __post_init__(self) -> None:
         validate(
@@ -138,6 +143,7 @@ class LearningOptions:
             curvature=OneOf(*CURVATURES),
             learning_rate=Real(low=0.0, open_low=True, optional=True),
             blas_threads=Integer(low=1, optional=True),
+            max_ground_atoms=Integer(low=1),
         )
         # arrays are kept as tuples: the options stay hashable and comparable
         for name in ("prior_stdev", "prior_mean"):

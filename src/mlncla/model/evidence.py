@@ -5,11 +5,15 @@ an evidence state is one int8 array over those ids, with 1 = true, 0 = false, -1
 
 World assumption (Alchemy's): a predicate that occurs in any evidence database is closed
 world (atoms not listed are false) unless it is a query predicate or declared open; every
-other predicate is open (unlisted atoms unknown). ``?P(A)`` marks one atom unknown.
+other predicate is open (unlisted atoms unknown). ``?P(A)`` marks one atom unknown. A
+predicate with a ``!`` block (not a function) is closed only when asked
+(``closed_world``): otherwise a block with a listed true atom is settled and one without
+stays unknown (functional).
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from enum import IntEnum
@@ -21,12 +25,23 @@ from mlncla.errors import (
     BlockConstraintError,
     ContradictoryEvidenceError,
     DeclarationError,
+    SemanticError,
     SourceSpan,
 )
+from mlncla.model.limits import MAX_GROUND_ATOMS, check_atom_table
 from mlncla.model.signature import Signature
 from mlncla.model.typing import check_atom_signature, undeclared_predicate
 
-__all__ = ["AtomIndex", "Database", "Evidence", "GroundLiteral", "Truth", "extend_signature"]
+__all__ = [
+    "MAX_GROUND_ATOMS",
+    "AtomIndex",
+    "Database",
+    "Evidence",
+    "GroundLiteral",
+    "Truth",
+    "check_atom_table",
+    "extend_signature",
+]
 
 
 class Truth(IntEnum):
@@ -121,11 +136,11 @@ class AtomIndex:
         total = 0
         for name in self._names:
             self.offsets[name] = total
-            total += int(np.prod(self.shapes[name], dtype=np.int64))
+            total += math.prod(self.shapes[name])  # Python ints: exact beyond int64
         self.size = total
 
     def count(self, predicate: str) -> int:
-        return int(np.prod(self.shapes[predicate], dtype=np.int64))
+        return math.prod(self.shapes[predicate])
 
     def span_of(self, predicate: str) -> range:
         start = self.offsets[predicate]
@@ -236,6 +251,7 @@ class Evidence:
         query: Iterable[str] = (),
         open_world: Iterable[str] = (),
         closed_world: Iterable[str] = (),
+        max_atoms: int = MAX_GROUND_ATOMS,
     ) -> Evidence:
         """Validate the databases against ``signature`` and build the truth array.
 
@@ -245,9 +261,14 @@ class Evidence:
             Query predicates: always open world (listed atoms stay fixed).
         open_world, closed_world
             Per-predicate overrides of the default world assumption.
+        max_atoms
+            Refuse to build a truth array of more ground atoms than this (checked before
+            anything is allocated; see :func:`check_atom_table`).
 
         Raises
         ------
+        GroundingLimitError
+            The signature has more than ``max_atoms`` ground atoms.
         UndeclaredPredicateError, ArityError, DeclarationError
             A literal does not fit the declarations.
         ContradictoryEvidenceError
@@ -263,16 +284,29 @@ class Evidence:
                 raise undeclared_predicate(name, signature, None)
         both = open_set & closed_set
         if both:
-            raise ValueError(f"predicates both open and closed world: {sorted(both)}")
+            raise SemanticError(
+                f"predicates both open and closed world: {', '.join(sorted(both))}",
+                hint="give each predicate one assumption",
+            )
         signature = extend_signature(signature, databases)
         index = AtomIndex(signature)
+        check_atom_table(index, max_atoms)
 
         in_evidence = {lit.predicate for db in databases for lit in db.literals}
+        # A '!' predicate is not closed by default: a block the evidence gives a value
+        # is settled when grounding (its other atoms false), one it gives none stays
+        # unknown, averaged over its values (a property not observed, not absent). A
+        # function in the evidence stays closed world, as Alchemy's.
         closed = frozenset(
-            name
-            for name in (p.name for p in signature.predicates)
-            if name in closed_set
-            or (name in in_evidence and name not in query_set and name not in open_set)
+            p.name
+            for p in signature.predicates
+            if p.name in closed_set
+            or (
+                p.name in in_evidence
+                and p.name not in query_set
+                and p.name not in open_set
+                and (p.block is None or p.function)
+            )
         )
         values = np.full(index.size, Truth.UNKNOWN, dtype=np.int8)
         for name in closed:
@@ -298,9 +332,12 @@ class Evidence:
             open_world=open_set,
         )
 
-    def rebuilt(self, signature: Signature, query: Iterable[str] = ()) -> Evidence:
+    def rebuilt(
+        self, signature: Signature, query: Iterable[str] = (), max_atoms: int = MAX_GROUND_ATOMS
+    ) -> Evidence:
         """The same databases and world settings over ``signature``, with ``query`` added
-        to the query predicates (which are open world).
+        to the query predicates (which are open world); ``max_atoms`` as in
+        :meth:`from_databases`.
 
         >>> from mlncla.model.signature import Domain, PredicateDecl
         >>> sig = Signature((Domain("p", ("A",)),), (PredicateDecl("F", ("p",)),
@@ -317,6 +354,7 @@ class Evidence:
             query=wanted,
             open_world=self.open_world - wanted,
             closed_world=self.closed_world - wanted,
+            max_atoms=max_atoms,
         )
 
     def counts(self, predicate: str) -> dict[str, int]:

@@ -11,7 +11,7 @@ from __future__ import annotations
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 
-from mlncla.model.evidence import Database, Evidence, GroundLiteral
+from mlncla.model.evidence import MAX_GROUND_ATOMS, Database, Evidence, GroundLiteral
 from mlncla.model.mln import MLN
 from mlncla.model.signature import Signature
 from mlncla.syntax.fast_db import read_plain_lines
@@ -90,13 +90,17 @@ def load_evidence(
     query: Iterable[str] = (),
     open_world: Iterable[str] = (),
     closed_world: Iterable[str] = (),
+    max_atoms: int = MAX_GROUND_ATOMS,
 ) -> Evidence:
-    """Read evidence databases and validate them against a model, as Alchemy's ``-e``.
+    """Read evidence databases and validate them against a model, as Alchemy's ``-e``
+    (``max_atoms`` as in :meth:`~mlncla.model.Evidence.from_databases`).
 
     Raises
     ------
     InputFileError, MlnSyntaxError, SemanticError
         With the file, line and column of the offending literal.
+    GroundingLimitError
+        The model and evidence have more than ``max_atoms`` ground atoms.
     """
     signature = model.signature if isinstance(model, MLN) else model
     return Evidence.from_databases(
@@ -105,4 +109,5 @@ def load_evidence(
         query=query,
         open_world=open_world,
         closed_world=closed_world,
+        max_atoms=max_atoms,
     )
