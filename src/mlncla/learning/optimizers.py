@@ -37,9 +37,9 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.optimize import minimize
 
 from mlncla.learning.objective import Penalized
+from mlncla.learning.threads import same_blas_threads
 from mlncla.registry import Registry
 
 __all__ = ["OPTIMIZERS", "OptimizerOptions", "OptimizerResult"]
@@ -84,19 +84,24 @@ def lbfgs(
 
     if len(x0) == 0:
         return OptimizerResult(x0, [problem.value_and_gradient(x0)[0]], True, 0, 0.0)
-    result = minimize(
-        negative,
-        x0,
-        jac=True,
-        method="L-BFGS-B",
-        callback=callback,
-        options={
-            "maxiter": options.max_iterations,
-            "gtol": options.gradient_tolerance,
-            "ftol": 1e-15,
-            "maxcor": 20,
-        },
-    )
+    # Imported here: scipy.optimize costs about 0.3 s of start-up, which the other
+    # optimizers (discriminative learning's pscg among them) do without.
+    from scipy.optimize import minimize
+
+    with same_blas_threads():  # scipy's own OpenBLAS, loaded just now
+        result = minimize(
+            negative,
+            x0,
+            jac=True,
+            method="L-BFGS-B",
+            callback=callback,
+            options={
+                "maxiter": options.max_iterations,
+                "gtol": options.gradient_tolerance,
+                "ftol": 1e-15,
+                "maxcor": 20,
+            },
+        )
     g = problem.value_and_gradient(result.x)[1]
     norm = float(np.max(np.abs(g))) if len(g) else 0.0
     converged = _converged(problem, result.x, g, -problem.hessian_diagonal(result.x), options)

@@ -95,6 +95,9 @@ class LearningOptions:
         counts otherwise); ``"none"`` (default) skips it.
     learning_rate
         Step size of the fixed-rate optimizers (``perceptron``, ``adagrad``); None: 0.01.
+    blas_threads
+        Threads BLAS may use while learning (default 1: its matrices are small, and more
+        threads spin; see :mod:`mlncla.learning.threads`); None: as BLAS is configured.
     max_ground_atoms
         Refuse a training world of more ground atoms than this (its atom table is sized
         before it is allocated; as ``GroundingOptions.max_atoms`` for inference).
@@ -118,6 +121,7 @@ class LearningOptions:
     seed: int = 0
     curvature: str = "none"
     learning_rate: float | None = None
+    blas_threads: int | None = 1
     max_ground_atoms: int = MAX_GROUND_ATOMS
 
     def __post_init__(self) -> None:
@@ -138,6 +142,7 @@ class LearningOptions:
             seed=Integer(),
             curvature=OneOf(*CURVATURES),
             learning_rate=Real(low=0.0, open_low=True, optional=True),
+            blas_threads=Integer(low=1, optional=True),
             max_ground_atoms=Integer(low=1),
         )
         # arrays are kept as tuples: the options stay hashable and comparable
