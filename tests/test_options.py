@@ -85,7 +85,7 @@ def test_an_unknown_option_names_the_closest(entry: str, owner: str) -> None:
     [
         lambda: InferenceOptions(exact_max_atoms=31),
         lambda: LearningOptions(optimizer="adam"),
-        lambda: StructureOptions(time_budget=0),
+        lambda: StructureOptions(max_scored=0),
         lambda: StoreOptions(timeout=-1),
         lambda: LearnerConfig(strategy="laplase"),
         lambda: LearnerConfig(structure_threshold=1.5),

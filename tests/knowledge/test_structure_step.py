@@ -1,7 +1,6 @@
 from __future__ import annotations
 
 from mlncla.knowledge import CumulativeLearner, LearnerConfig
-from mlncla.options import OptionError
 from mlncla.syntax import parse_database, parse_mln
 
 MODEL = """colour = {Red, Green}
@@ -38,15 +37,3 @@ def test_a_step_too_small_to_support_a_clause_learns_weights_only() -> None:
     report = learner.learn(evidence=parse_database(DB))
     assert report.known_fraction == 1.0
     assert report.mode == "weights" and report.clauses_added == ()
-
-
-def test_the_structure_search_stops_at_its_time_budget() -> None:
-    import pytest
-
-    from mlncla.structure import learn_structure
-
-    mln = parse_mln(MODEL)
-    result = learn_structure(mln, [parse_database(DB)], time_budget=1e-9)
-    assert result.clauses == () and result.iterations == 0
-    with pytest.raises(OptionError, match=r"StructureOptions\.time_budget must be a number > 0"):
-        learn_structure(mln, [parse_database(DB)], time_budget=0)

@@ -61,11 +61,11 @@ def register(commands: Any) -> None:
         help="structure-learn only on steps of at least N ground atoms (default 50)",
     )
     init.add_argument(
-        "--structure-time-budget",
-        type=float,
-        default=2.0,
-        metavar="S",
-        help="seconds a structure step may search for clauses (default 2; 0: no limit)",
+        "--structure-max-scored",
+        type=int,
+        default=20_000,
+        metavar="N",
+        help="candidate clauses a structure step may score (default 20000; 0: no limit)",
     )
     init.add_argument(
         "--prior-mean",
@@ -144,7 +144,7 @@ def _init(args: argparse.Namespace) -> int:
         count_mode=args.count_mode,
         structure_threshold=args.structure_threshold,
         structure_min_atoms=args.structure_min_atoms,
-        structure_time_budget=args.structure_time_budget,
+        structure_max_scored=args.structure_max_scored,
         prior_mean=args.prior_mean,
         prior_stdev=args.prior_stdev,
         unit_clauses=args.unit_clauses,

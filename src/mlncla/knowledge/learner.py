@@ -104,11 +104,12 @@ class LearnerConfig:
     structure_threshold
         Structure-learn when the known fraction of the step's elements is at least this
         (1.0: only when everything is known); ``None`` never structure-learns.
-    structure_min_atoms, structure_time_budget
+    structure_min_atoms, structure_max_scored
         Bounds on a structure step: it runs only on a step of at least this many ground
         atoms (a step with fewer -- one re-observed object has about ten -- cannot support
-        a new clause, and is weight-learned instead), and searches for clauses for at
-        most this many seconds (0: no limit).
+        a new clause, and is weight-learned instead), and stops searching for clauses once
+        this many candidates have been scored (0: no limit). A count, not a time, so the
+        knowledge learned does not depend on the machine or its load.
     prior_stdev, prior_mean
         The training prior, as Alchemy's ``learnwts`` on a category written out with its
         current weights: stdev 2 discriminative, 100 generative; ``prior_mean="stored"``
@@ -134,7 +135,7 @@ class LearnerConfig:
     count_mode: str = "predicate"
     structure_threshold: float | None = 1.0
     structure_min_atoms: int = 50
-    structure_time_budget: float = 2.0
+    structure_max_scored: int = 20_000
     prior_stdev: float | None = None
     prior_mean: str = "stored"
     unit_clauses: bool = False
@@ -153,7 +154,7 @@ class LearnerConfig:
             count_mode=OneOf(*COUNT_MODES),
             structure_threshold=Real(low=0.0, high=1.0, optional=True),
             structure_min_atoms=Integer(low=0),
-            structure_time_budget=Real(low=0.0),  # seconds; 0: no limit
+            structure_max_scored=Integer(low=0),  # 0: no limit
             prior_stdev=Real(low=0.0, open_low=True, optional=True),
             prior_mean=OneOf(*PRIOR_MEANS),
             unit_clauses=Flag(),
@@ -174,6 +175,15 @@ class LearnerConfig:
             f"evidence counts {self.count_mode}, query {', '.join(self.query) or '-'}, "
             f"training {self.training_mode}"
         )
+
+    @classmethod
+    def from_stored(cls, values: dict[str, Any]) -> LearnerConfig:
+        """The configuration a knowledge base stored (as ``dataclasses.asdict``).
+
+        Knowledge bases written before structure steps were bounded by a count stored a
+        time budget in seconds: it is dropped, and the count budget's default applies.
+        """
+        return cls(**{k: v for k, v in values.items() if k != "structure_time_budget"})
 
     @property
     def strategy_object(self) -> Strategy:
@@ -441,8 +451,8 @@ def _structure_step(
     signature = working_signature(knowledge.signature, templates)
     mln, keys = knowledge.to_mln(touched, signature=signature)
     predicates = sorted({p for i in touched for p in knowledge.category(i).predicates()})
-    budget = config.structure_time_budget or None
-    result = learn_structure(mln, databases, predicates=predicates, time_budget=budget)
+    budget = config.structure_max_scored or None
+    result = learn_structure(mln, databases, predicates=predicates, max_scored=budget)
     learned = result.mln
     new_templates = list(learned.templates[len(mln.templates) :])
     grown = knowledge.with_templates(new_templates, strategy) if new_templates else knowledge

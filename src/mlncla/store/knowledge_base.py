@@ -301,7 +301,7 @@ class KnowledgeBase:
                     .execute("SELECT value FROM meta WHERE key = 'config'")
                     .fetchone()
                 )
-            self._config = LearnerConfig(**json.loads(text))
+            self._config = LearnerConfig.from_stored(json.loads(text))
         return self._config
 
     @property

@@ -147,8 +147,8 @@ def learn_structure(
     added: list[_Added] = []
     iterations = 0
     while options.max_clauses is None or len(added) < options.max_clauses:
-        if options.time_budget is not None and time.perf_counter() - started > options.time_budget:
-            log.info("structure search stopped by its time budget (%.3g s)", options.time_budget)
+        if options.max_scored is not None and search.screened >= options.max_scored:
+            log.info("structure search stopped by its budget (%d candidates)", options.max_scored)
             break
         iterations += 1
         best = search.best_clauses(state, seeds)

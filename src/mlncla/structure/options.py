@@ -24,9 +24,11 @@ class StructureOptions:
         ``-maxNumPredicates 6``, ``-minWt 0.01``.
     max_clauses
         Stop after adding this many clauses (``None``: when no clause improves the score).
-    time_budget
-        Stop searching for further clauses once this many seconds have passed (the clause
-        search under way finishes; pruning and the final fit follow). ``None``: no limit.
+    max_scored
+        Stop searching for further clauses once this many candidates have been scored
+        (screened; the clause search under way finishes, pruning and the final fit
+        follow). ``None``: no limit. A count, never a time: the same data and options give
+        the same clauses and weights whatever the machine or its load.
     max_iterations
         Beam-search iterations (refinement rounds) per clause searched for.
     best_unchanged_limit
@@ -61,7 +63,7 @@ class StructureOptions:
     max_literals: int = 6
     min_weight: float = 0.01
     max_clauses: int | None = None
-    time_budget: float | None = None
+    max_scored: int | None = None
     max_iterations: int = 10
     best_unchanged_limit: int = 2
     estimated_best: int = 10
@@ -84,7 +86,7 @@ class StructureOptions:
             max_literals=positive,
             min_weight=Real(low=0),
             max_clauses=Integer(low=1, optional=True),
-            time_budget=Real(low=0, open_low=True, optional=True),  # seconds
+            max_scored=Integer(low=1, optional=True),
             max_iterations=positive,
             best_unchanged_limit=positive,
             estimated_best=positive,
