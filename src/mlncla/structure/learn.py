@@ -50,12 +50,14 @@ log = logging.getLogger(__name__)
 
 @dataclass(frozen=True, slots=True)
 class LearnedClause:
-    """A clause the search added: its text, length, score gain when added, final weight."""
+    """A clause the search added: its text, length, score gain when added, final weight
+    (for a ``+`` template, the largest in magnitude of its ``formulas`` weights)."""
 
     formula: str
     literals: int
     gain: float
     weight: float
+    formulas: int = 1
 
 
 @dataclass(frozen=True, eq=False)
@@ -139,6 +141,13 @@ def learn_structure(
     """
     started = time.perf_counter()
     options = resolve(StructureOptions, options, overrides)
+    if options.discriminative:
+        # Imported here: it builds on this module's helpers and results.
+        from mlncla.structure.discriminative import learn_discriminative
+
+        return learn_discriminative(
+            mln, databases, predicates, query, options, separate_databases, progress
+        )
     setup = _setup(mln, databases, predicates, query, options, separate_databases)
     state, search, seeds = setup.state, setup.search, list(setup.seeds)
     signature, n_base = setup.language.signature, len(setup.expanded)
@@ -224,23 +233,11 @@ def _setup(
     options: StructureOptions,
     separate: bool,
 ) -> _Setup:
-    searched = _modelled(mln, predicates)
-    scored = searched if query is None else _modelled(mln, query)
-    outside = [name for name in scored if name not in searched]
-    if outside:
-        raise StructureError(
-            f"query predicate '{outside[0]}' is not among the predicates searched "
-            f"({', '.join(searched)})",
-            hint="add it to predicates=[...], or leave predicates unset",
-        )
-    constant_domains = frozenset(
-        d.name
-        for d in mln.signature.domains
-        if options.constants and d.declared and 0 < len(d) <= options.max_domain_constants
-    )
+    searched, scored = searched_and_scored(mln, predicates, query)
+    domains = constant_domains(mln, options)
     base, covered = mln, set[str]()
     if options.constant_units:
-        base, covered = _add_constant_units(mln, scored, constant_domains)
+        base, covered = add_constant_units(mln, scored, domains)
     # A predicate's constant units sum to its plain unit clause: only one of the two.
     base = add_unit_clauses(base, [name for name in scored if name not in covered])
     worlds = training_worlds(base, databases, separate=separate)
@@ -257,14 +254,14 @@ def _setup(
         scored,
         free=free,
         weighting=options.pll_weighting,
-        stdev=options.prior_stdev,
+        stdev=options.resolved_prior_stdev,
     )
     language = Language(
         signature=worlds[0].signature,
         predicates=searched,
         max_variables=options.max_variables,
         max_literals=options.max_literals,
-        constant_domains=constant_domains,
+        constant_domains=domains,
     )
     known = {c.canonical() for f in expanded.formulas if (c := Clause.from_formula(f.formula))}
     search = BeamSearch(language, ColumnCache(worlds, layout), options, known, scored=wanted)
@@ -303,6 +300,31 @@ def _prune(
     return state
 
 
+def searched_and_scored(
+    mln: MLN, predicates: Sequence[str] | None, query: Sequence[str] | None
+) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """The predicates clauses are built from and those whose atoms are scored."""
+    searched = _modelled(mln, predicates)
+    scored = searched if query is None else _modelled(mln, query)
+    outside = [name for name in scored if name not in searched]
+    if outside:
+        raise StructureError(
+            f"query predicate '{outside[0]}' is not among the predicates searched "
+            f"({', '.join(searched)})",
+            hint="add it to predicates=[...], or leave predicates unset",
+        )
+    return searched, scored
+
+
+def constant_domains(mln: MLN, options: StructureOptions) -> frozenset[str]:
+    """The declared domains whose constants clauses may name (through slots)."""
+    return frozenset(
+        d.name
+        for d in mln.signature.domains
+        if options.constants and d.declared and 0 < len(d) <= options.max_domain_constants
+    )
+
+
 def _modelled(mln: MLN, predicates: Sequence[str] | None) -> tuple[str, ...]:
     if predicates is None:
         names = tuple(p.name for p in mln.signature.predicates)
@@ -319,7 +341,7 @@ def _modelled(mln: MLN, predicates: Sequence[str] | None) -> tuple[str, ...]:
     return names
 
 
-def _add_constant_units(
+def add_constant_units(
     mln: MLN, predicates: Sequence[str], domains: frozenset[str]
 ) -> tuple[MLN, set[str]]:
     """``P(x, +c)``: a unit clause per constant of each argument whose constants may

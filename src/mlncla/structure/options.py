@@ -52,7 +52,15 @@ class StructureOptions:
         than on per-constant base rates.
     prior_stdev, pll_weighting
         Gaussian prior N(0, stdev^2) on every weight and the PLL's atom weighting, as in
-        generative weight learning (Alchemy: 100, every predicate weighted equally).
+        weight learning (``None``: 100 generative, as Alchemy, 2 discriminative; every
+        predicate weighted equally).
+    discriminative
+        Score candidates by the held-out conditional log-likelihood of the query
+        predicates given the evidence, with ``+``-template candidates
+        (``structure.discriminative``), instead of the pseudo-log-likelihood.
+    folds, seed
+        The discriminative score's held-out folds (query atoms grouped by their first
+        argument) and the seed that shuffles the groups into them.
     prune
         At the end, remove every added clause whose removal does not lower the score.
     """
@@ -72,9 +80,12 @@ class StructureOptions:
     constants: bool = True
     max_domain_constants: int = 100
     constant_units: bool = True
-    prior_stdev: float = 100.0
+    prior_stdev: float | None = None
     pll_weighting: str = "predicate"
     prune: bool = True
+    discriminative: bool = False
+    folds: int = 5
+    seed: int = 0
 
     def __post_init__(self) -> None:
         positive = Integer(low=1)
@@ -95,10 +106,20 @@ class StructureOptions:
             constants=Flag(),
             max_domain_constants=positive,
             constant_units=Flag(),
-            prior_stdev=Real(low=0, open_low=True),
+            prior_stdev=Real(low=0, open_low=True, optional=True),
             pll_weighting=OneOf(*WEIGHTINGS),
             prune=Flag(),
+            discriminative=Flag(),
+            folds=Integer(low=2),
+            seed=Integer(low=0),
         )
+
+    @property
+    def resolved_prior_stdev(self) -> float:
+        """The prior's stdev in effect: the given one, or 2 discriminative, 100 generative."""
+        if self.prior_stdev is not None:
+            return self.prior_stdev
+        return 2.0 if self.discriminative else 100.0
 
     def describe(self) -> str:
         """``name=value`` for every option, in declaration order."""

@@ -34,7 +34,7 @@ from mlncla.model.mln import MLN
 from mlncla.numeric import logistic, softplus
 from mlncla.structure.columns import RowLayout, row_layout
 
-__all__ = ["PllState", "Relearned"]
+__all__ = ["PllState", "Relearned", "maximize"]
 
 TIGHT = OptimizerOptions(max_iterations=1000, gradient_tolerance=1e-6)
 _NEWTON_STEPS = 8  # screening
@@ -201,7 +201,7 @@ class PllState:
             )
             block = hstack([block, column], format="csr")
             start = np.append(start, 0.0)
-        x, after_value = _maximize(block, self.atom_weight[sub_rows], offset, start, self.stdev)
+        x, after_value = maximize(block, self.atom_weight[sub_rows], offset, start, self.stdev)
         weight = float(x[-1]) if drop is None else 0.0
         kept = x[: len(neighbours)]
         return Relearned(after_value - before_value, neighbours, kept, weight, sub_rows)
@@ -223,6 +223,26 @@ class PllState:
             self.stdev,
         )
 
+    def with_columns(
+        self,
+        rows: Sequence[NDArray[np.int64]],
+        values: Sequence[NDArray[np.float64]],
+        count: int,
+    ) -> PllState:
+        """The state with ``count`` columns (rows, values) added, free, at weight 0."""
+        owner = np.repeat(np.arange(count), [len(r) for r in rows])
+        columns = csr_matrix(
+            (np.concatenate(values), (np.concatenate(rows), owner)),
+            shape=(self.delta.shape[0], count),
+        )
+        return PllState(
+            hstack([self.delta, columns], format="csr"),
+            self.atom_weight,
+            np.append(self.weights, np.zeros(count)),
+            np.append(self.free, np.ones(count, dtype=bool)),
+            self.stdev,
+        )
+
     def remove(self, formula: int, change: Relearned) -> PllState:
         """The state without the formula and with ``change`` (from :meth:`relearn_without`)."""
         weights = np.array(self.weights, dtype=np.float64)
@@ -237,7 +257,7 @@ class PllState:
         )
 
 
-def _maximize(
+def maximize(
     matrix: csr_matrix,
     atom_weight: NDArray[np.float64],
     offset: NDArray[np.float64],
