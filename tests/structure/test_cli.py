@@ -61,3 +61,24 @@ def test_bad_option_exits_1(tmp_path: Path, capsys: pytest.CaptureFixture[str]) 
     )
     assert main(["learn-structure", str(model), "-t", str(db), "--predicates", "Smoke"]) == 1
     assert "did you mean 'Smokes'?" in capsys.readouterr().err
+
+
+def test_learn_structure_discriminative(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    model = tmp_path / "fruit.mln"
+    model.write_text("colour = {Red, Green}\nHasColour(object, colour)\nRipe(object)\n")
+    db = tmp_path / "fruit.db"
+    db.write_text(
+        "".join(
+            f"HasColour(F{k}, {'Red' if k % 2 else 'Green'})\n{'' if k % 2 else '!'}Ripe(F{k})\n"
+            for k in range(12)
+        )
+    )
+    args = ["learn-structure", str(model), "-t", str(db), "--discriminative", "--folds", "3"]
+    assert main([*args, "-q", "Ripe", "--seed", "1", "--max-scored", "100"]) == 0
+    captured = capsys.readouterr()
+    assert "!HasColour(o, +c) v Ripe(o)  (2 formulas, largest |weight|)" in captured.err
+    assert "HasColour(o, Red)" in captured.out  # the template, expanded
+    assert main(args) == 1
+    assert "error: discriminative structure learning needs query predicates" in (
+        capsys.readouterr().err
+    )

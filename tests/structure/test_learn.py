@@ -129,7 +129,9 @@ def test_hard_formulas_stay_hard_and_max_clauses_and_progress() -> None:
         ({"beam_size": 0}, "beam_size must be an integer >= 1, got 0"),
         ({"max_literals": 2.5}, "max_literals must be an integer >= 1, got 2.5"),
         ({"penalty": -0.1}, "penalty must be a number >= 0, got -0.1"),
-        ({"prior_stdev": 0}, "prior_stdev must be a number > 0, got 0"),
+        ({"prior_stdev": 0}, "prior_stdev must be a number > 0 or None, got 0"),
+        ({"folds": 1}, "folds must be an integer >= 2, got 1"),
+        ({"max_scored": 0}, "max_scored must be an integer >= 1 or None, got 0"),
         ({"max_clauses": 0}, "max_clauses must be an integer >= 1 or None, got 0"),
         (
             {"pll_weighting": "atoms"},

@@ -69,7 +69,8 @@ def register(commands: Any) -> None:
         type=predicate_list,
         default=None,
         metavar="PRED[,PRED]",
-        help="score the pseudo-likelihood of these predicates only (Alchemy's -ne)",
+        help="score the pseudo-likelihood of these predicates only (Alchemy's -ne); "
+        "with --discriminative, the predicates to predict",
     )
     parser.add_argument(
         "--no-constants",
@@ -80,6 +81,25 @@ def register(commands: Any) -> None:
         "--multiple-databases",
         action="store_true",
         help="each -t file is its own world (no shared constants)",
+    )
+    parser.add_argument(
+        "--discriminative",
+        action="store_true",
+        help="score clauses by the held-out conditional log-likelihood of the -q predicates "
+        "given the evidence, with '+' template candidates (one query literal each)",
+    )
+    parser.add_argument(
+        "--folds", type=int, default=5, metavar="K", help="held-out folds (default 5)"
+    )
+    parser.add_argument(
+        "--seed", type=int, default=0, metavar="N", help="shuffles the folds (default 0)"
+    )
+    parser.add_argument(
+        "--max-scored",
+        type=int,
+        default=None,
+        metavar="N",
+        help="stop searching once N candidates are scored (default: no limit)",
     )
     parser.set_defaults(run=run)
 
@@ -103,6 +123,10 @@ def run(args: argparse.Namespace) -> int:
             max_clauses=args.max_clauses,
             constants=not args.no_constants,
             separate_databases=args.multiple_databases,
+            discriminative=args.discriminative,
+            folds=args.folds,
+            seed=args.seed,
+            max_scored=args.max_scored,
             progress=lambda clauses, score: bar(clauses, args.max_clauses, f"score {score:.5g}"),
         )
     if args.output is not None:
@@ -127,7 +151,12 @@ def summary(result: StructureResult) -> str:
         width = max(len("weight"), *(len(f"{c.weight:.3f}") for c in result.clauses))
         lines.append(f"  {'gain':>8}  {'weight':>{width}}  clause")
         for clause in sorted(result.clauses, key=lambda c: -c.gain):
-            lines.append(f"  {clause.gain:8.4f}  {clause.weight:{width}.3f}  {clause.formula}")
+            many = (
+                f"  ({clause.formulas} formulas, largest |weight|)" if clause.formulas > 1 else ""
+            )
+            lines.append(
+                f"  {clause.gain:8.4f}  {clause.weight:{width}.3f}  {clause.formula}{many}"
+            )
     if result.pruned:
         lines.append(f"pruned {len(result.pruned)}: {'; '.join(result.pruned)}")
     return "\n".join(lines) + "\n"

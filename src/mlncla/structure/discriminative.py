@@ -257,7 +257,8 @@ def _search(
         heads = sum(1 for atom in analysis.atoms(template.formula) if atom.predicate in query)
         if heads > 1:
             raise StructureError(
-                f"formula '{template.formula}' has {heads} literals of query predicates: "
+                f"formula '{format_formula(template.formula)}' has {heads} literals of query "
+                "predicates: "
                 "discriminative structure learning scores each query atom given the evidence "
                 "alone, which such a formula does not allow",
                 hint="remove the formula, or use the generative (pseudo-likelihood) search",
