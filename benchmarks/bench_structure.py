@@ -1,6 +1,13 @@
 """Structure learning (Kok & Domingos beam search) on the affordance data and on a planted rule.
 
     python benchmarks/bench_structure.py      # writes benchmarks/results/structure.json
+    python benchmarks/bench_structure.py discriminative   # that case only:
+                                              # benchmarks/results/structure_discriminative.json
+
+Discriminative: ``learn_structure(..., query=["HasAffordance"], discriminative=True)`` from
+the declarations of affordance.mln only (its formulas stripped), on train.db; the learned
+templates, test ROC AUC, CPU time (``time.process_time``, every thread of the process) and
+wall time, against the hand-written five templates with discriminative weights.
 
 Affordance: the five predicates of the bundled MLN and no formulas, learned from the 40
 training objects; search time, clauses found (and how many relate a property to an
@@ -172,8 +179,59 @@ def planted() -> list[dict[str, Any]]:
     return rows
 
 
+def discriminative() -> list[dict[str, Any]]:
+    data = dataset_path("zhu2014")
+    text = (data / "affordance.mln").read_text()
+    declarations = "\n".join(line for line in text.splitlines() if "=>" not in line)
+    mln = parse_mln(declarations)
+    train = load_database(data / "train.db")
+    truth = {
+        f"{lit.predicate}({','.join(lit.args)})"
+        for lit in load_database(data / "test_truth.db").literals
+    }
+    started, cpu = time.perf_counter(), time.process_time()
+    result = learn_structure(mln, [train], query=["HasAffordance"], discriminative=True)
+    cpu, wall = time.process_time() - cpu, time.perf_counter() - started
+    auc, largest = _auc(result.mln, data, truth)
+    hand = learn_weights(
+        load_mln(data / "affordance.mln"), [train], method="discriminative", query=["HasAffordance"]
+    )
+    hand_auc, _ = _auc(hand.mln, data, truth)
+    print(
+        f"discriminative  {len(result.clauses)} templates ({len(result.mln)} formulas)  "
+        f"test AUC {auc:.4f} (hand-written {hand_auc:.4f})  {cpu:.1f} s CPU, {wall:.1f} s wall"
+    )
+    for clause in result.clauses:
+        print(f"    {clause.gain:8.2f}  {clause.formulas:5d} formulas  {clause.formula}")
+    return [
+        {
+            "case": "affordance, discriminative",
+            "options": "query HasAffordance, discriminative, defaults (5 folds, seed 0)",
+            "objects": 40,
+            "cpu_s": cpu,
+            "wall_s": wall,
+            "templates": [
+                {"formula": c.formula, "formulas": c.formulas, "held_out_gain": c.gain}
+                for c in result.clauses
+            ],
+            "formulas": len(result.mln),
+            "held_out_cll": [result.initial_score, result.score],
+            "rounds": result.iterations,
+            "candidates_screened": result.candidates,
+            "candidates_held_out_scored": result.evaluations,
+            "families_grounded": result.groundings,
+            "test_auc": auc,
+            "hand_written_test_auc": hand_auc,
+            "largest_test_component": largest,
+        }
+    ]
+
+
 def main() -> None:
-    results = affordance() + planted()
+    if sys.argv[1:] == ["discriminative"]:
+        print(f"wrote {write_report('structure_discriminative', discriminative())}")
+        return
+    results = affordance() + discriminative() + planted()
     print(f"wrote {write_report('structure', results)}")
 
 

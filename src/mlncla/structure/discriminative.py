@@ -111,21 +111,31 @@ class _Folds:
 def _conjugate_gradients(
     a: csr_matrix, a_t: csr_matrix, precision: float, g: NDArray[np.float64]
 ) -> NDArray[np.float64]:
-    """Solve (precision I + a^T a) x = g (symmetric positive definite) to 1e-10 relative."""
+    """Solve (precision I + a^T a) x = g (symmetric positive definite), inexactly.
+
+    Conjugate gradients preconditioned by the diagonal (the columns' scales differ by
+    orders of magnitude), to a relative residual min(0.1, sqrt|g|) (Eisenstat & Walker's
+    forcing term: loose far from the optimum, tight near it, so Newton's method still
+    converges superlinearly).
+    """
+    norm = float(np.linalg.norm(g))
+    tolerance = min(0.1, np.sqrt(norm)) * norm
+    inverse_diagonal = 1.0 / (np.asarray(a.multiply(a).sum(axis=0)).ravel() + precision)
     x = np.zeros_like(g)
     r = np.array(g, dtype=np.float64)
-    p = r.copy()
-    rr = float(np.dot(r, r))
-    stop = 1e-20 * rr
+    y = inverse_diagonal * r
+    p = y.copy()
+    ry = float(np.dot(r, y))
     for _ in range(10 * len(g) + 10):
-        if rr <= stop:
+        if float(np.linalg.norm(r)) <= tolerance:
             break
         q = a_t @ (a @ p) + precision * p
-        alpha = rr / float(np.dot(p, q))
+        alpha = ry / float(np.dot(p, q))
         x += alpha * p
         r -= alpha * q
-        rr, previous = float(np.dot(r, r)), rr
-        p = r + (rr / previous) * p
+        y = inverse_diagonal * r
+        ry, previous = float(np.dot(r, y)), ry
+        p = y + (ry / previous) * p
     return x
 
 
