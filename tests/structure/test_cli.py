@@ -69,14 +69,17 @@ def test_learn_structure_discriminative(tmp_path: Path, capsys: pytest.CaptureFi
     db = tmp_path / "fruit.db"
     db.write_text(
         "".join(
-            f"HasColour(F{k}, {'Red' if k % 2 else 'Green'})\n{'' if k % 2 else '!'}Ripe(F{k})\n"
-            for k in range(12)
+            # Red is ripe, green is not, but every fifth fruit
+            f"HasColour(F{k}, {'Red' if k % 2 else 'Green'})\n"
+            f"{'' if (k % 2) != (k % 5 == 0) else '!'}Ripe(F{k})\n"
+            for k in range(20)
         )
     )
     args = ["learn-structure", str(model), "-t", str(db), "--discriminative", "--folds", "3"]
     assert main([*args, "-q", "Ripe", "--seed", "1", "--max-scored", "100"]) == 0
     captured = capsys.readouterr()
-    assert "!HasColour(o, +c) v Ripe(o)  (2 formulas, largest |weight|)" in captured.err
+    assert captured.err.startswith("discriminative structure search: 1 template added in ")
+    assert "HasColour(o, +c) v Ripe(o)  (2 formulas, largest |weight|)" in captured.err
     assert "HasColour(o, Red)" in captured.out  # the template, expanded
     assert main(args) == 1
     assert "error: discriminative structure learning needs query predicates" in (

@@ -141,12 +141,21 @@ def run(args: argparse.Namespace) -> int:
 def summary(result: StructureResult) -> str:
     """What the search did and the clauses it kept, best first, as text."""
     added = len(result.clauses)
-    lines = [
-        f"structure search: {added} clause{'s' if added != 1 else ''} added in "
-        f"{result.iterations} beam searches ({result.candidates:,} candidates screened, "
-        f"{result.evaluations:,} re-scored, {result.groundings:,} clause families grounded), "
-        f"score {result.initial_score:.6g} -> {result.score:.6g}, {result.wall_time:.2f} s"
-    ]
+    if result.options.discriminative:
+        head = (
+            f"discriminative structure search: {added} template{'s' if added != 1 else ''} "
+            f"added in {result.iterations} rounds ({result.candidates:,} candidates screened, "
+            f"{result.evaluations:,} scored held out, {result.groundings:,} clause families "
+            f"grounded), held-out CLL {result.initial_score:.6g} -> {result.score:.6g}"
+        )
+    else:
+        head = (
+            f"structure search: {added} clause{'s' if added != 1 else ''} added in "
+            f"{result.iterations} beam searches ({result.candidates:,} candidates screened, "
+            f"{result.evaluations:,} re-scored, {result.groundings:,} clause families "
+            f"grounded), score {result.initial_score:.6g} -> {result.score:.6g}"
+        )
+    lines = [f"{head}, {result.wall_time:.2f} s"]
     if result.clauses:
         width = max(len("weight"), *(len(f"{c.weight:.3f}") for c in result.clauses))
         lines.append(f"  {'gain':>8}  {'weight':>{width}}  clause")

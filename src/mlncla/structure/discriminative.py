@@ -11,7 +11,8 @@ query predicates given the evidence, not by the pseudo-likelihood::
                       (the head), every other literal an evidence predicate (the body)
         screen each: training CLL gain with only its own weights learned, the rest fixed
         score the estimated_best best: held-out CLL over k folds, every weight re-learned
-        stop unless the best held-out gain is > 0; add it; beam <- the beam_size best
+        gain <- held-out CLL gain - penalty * literals
+        stop unless the best gain is > 0; add it; beam <- the beam_size best
     final weights: the weight learner's exact discriminative CLL (learn_weights)
 
 A candidate is a clause *family*: its slots are ``+`` variables, so ``!IsA(o, +c) v
@@ -30,7 +31,9 @@ Against over-fitting, the score is held out: the query atoms are split into ``fo
 groups by their first argument (on the affordance data: by object, so a fold is a set of
 training objects), shuffled with ``seed``; a candidate's score is the sum over folds of the
 CLL of the fold's atoms under weights learned on the other folds, with the discriminative
-prior N(0, 2^2). A template is added only if it raises that score.
+prior N(0, 2^2). A template is added only if it raises that score by more than the
+per-literal penalty (0.01 nats per literal by default: it only breaks near-ties, which
+noise-free data produce).
 """
 
 from __future__ import annotations
@@ -318,7 +321,8 @@ def _search(
             starts = [np.append(w, np.zeros(len(ids))) for w in folds.weights]
             value, fitted = folds.held_out(matrix, starts)
             counts["evaluated"] += 1
-            best.append(_Scored(clause, ids, value - folds.value, fitted))
+            gain = value - folds.value - options.penalty * len(clause)
+            best.append(_Scored(clause, ids, gain, fitted))
         best.sort(key=lambda s: -s.gain)
         if not best or best[0].gain <= 0:
             break
