@@ -5,10 +5,11 @@ mode-directed search), a candidate is scored by the conditional log-likelihood (
 query predicates given the evidence, not by the pseudo-likelihood::
 
     model <- the given MLN + a unit template per query predicate (P(x, +c)); weights fitted
-    beam  <- the model's clauses
+    beam  <- empty
     repeat (at most max_clauses templates, max_iterations rounds, max_scored candidates):
-        candidates <- refinements of the beam with exactly one query literal, positive
-                      (the head), every other literal an evidence predicate (the body)
+        candidates <- the beam and the refinements of the model's clauses and of the beam
+                      with exactly one query literal, positive (the head), every other
+                      literal an evidence predicate (the body)
         screen each: training CLL gain with only its own weights learned, the rest fixed
         score the estimated_best best: held-out CLL over k folds, every weight re-learned
         gain <- held-out CLL gain - penalty * literals
@@ -297,7 +298,8 @@ def _search(
     )
     cache = ColumnCache(worlds, layout)
     known = {c.canonical() for t in expanded.templates if (c := Clause.from_formula(t.formula))}
-    beam = list(known)
+    model = list(known)  # the model's clauses: refined every round
+    beam: list[Clause] = []
     added: list[tuple[Clause, float]] = []
     counts = {"iterations": 0, "screened": 0, "evaluated": 0}
     score = folds.value
@@ -309,7 +311,7 @@ def _search(
             log.info("structure search stopped by its budget (%d candidates)", options.max_scored)
             break
         counts["iterations"] += 1
-        families = _candidates(beam, language, query, known, cache, options)
+        families = _candidates(model, beam, language, query, known, cache, options)
         screened = sorted(
             ((_screen(state, cache, ids), clause, ids) for clause, ids in families),
             key=lambda s: -s[0],
@@ -332,6 +334,7 @@ def _search(
         folds.state, folds.weights = state, chosen.fold_weights
         folds.value += chosen.gain
         known.add(chosen.clause)
+        model.append(chosen.clause)
         added.append((chosen.clause, chosen.gain))
         beam = [s.clause for s in best[: options.beam_size] if s.gain > 0]
         score += chosen.gain
@@ -387,6 +390,7 @@ def _fold_of_row(
 
 
 def _candidates(
+    model: Sequence[Clause],
     beam: Sequence[Clause],
     language: Language,
     query: set[str],
@@ -394,8 +398,11 @@ def _candidates(
     cache: ColumnCache,
     options: StructureOptions,
 ) -> list[tuple[Clause, NDArray[np.int64]]]:
-    """Mode-directed refinements of the beam, smallest families first, within the budget."""
-    found = dict.fromkeys(f for clause in beam for f in refinements(clause, language))
+    """The beam and the mode-directed refinements of the model's clauses and of the beam,
+    smallest families first, within the budget."""
+    found = dict.fromkeys(
+        [*beam, *(f for clause in [*model, *beam] for f in refinements(clause, language))]
+    )
     families = sorted(
         (
             f
