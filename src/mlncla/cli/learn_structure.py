@@ -25,7 +25,9 @@ def register(commands: Any) -> None:
         "formulas) by Kok & Domingos' beam search, as Alchemy's learnstruct: candidates "
         "grow, shrink or flip one literal at a time and are scored by the weighted "
         "pseudo-log-likelihood minus a penalty per literal. Writes the learned MLN, one "
-        "weighted formula per line with '+' templates expanded, which Alchemy reads.",
+        "weighted formula per line with '+' templates expanded, which Alchemy reads. "
+        "--discriminative -q P scores '+' templates by the held-out conditional "
+        "log-likelihood of P given the evidence instead.",
     )
     parser.add_argument("model", type=Path, metavar="MODEL.mln")
     parser.add_argument(

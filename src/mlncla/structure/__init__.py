@@ -1,4 +1,5 @@
-"""Structure layer: clause refinement, WPLL scoring, beam search (Kok & Domingos 2005)."""
+"""Structure layer: clause refinement, WPLL scoring, beam search (Kok & Domingos 2005), and
+discriminative search of ``+`` templates by held-out CLL."""
 
 from mlncla.structure.learn import LearnedClause, StructureResult, learn_structure
 from mlncla.structure.options import StructureError, StructureOptions

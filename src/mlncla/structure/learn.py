@@ -106,7 +106,10 @@ def learn_structure(
     query
         The predicates whose atoms the pseudo-likelihood scores (Alchemy's ``-ne``, the
         non-evidence predicates; default: ``predicates``); they get unit clauses.
-        Formulas that mention none of them keep their weights.
+        Formulas that mention none of them keep their weights. With
+        ``discriminative=True`` (required there): the predicates to predict, whose
+        held-out conditional likelihood given the rest scores ``+``-template candidates
+        (``structure.discriminative``).
     options
         A :class:`~mlncla.structure.options.StructureOptions` (Alchemy's defaults).
     **overrides
@@ -121,7 +124,8 @@ def learn_structure(
     OptionError
         A bad option (name or value).
     StructureError
-        No predicate to learn.
+        No predicate to learn; discriminative: no query predicate, a formula with two
+        query literals, or fewer groups of query atoms than folds.
     UndeclaredPredicateError
         A name in ``predicates`` is not declared.
     EvidenceError
