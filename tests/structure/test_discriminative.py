@@ -121,3 +121,21 @@ def test_bad_discriminative_input(model: str, options: dict[str, object], messag
     with pytest.raises(StructureError, match=message) as raised:
         learn_structure(parse_mln(model), [data], discriminative=True, **options)
     assert raised.value.hint
+
+
+def test_the_query_rows_cll_is_the_exact_conditional_likelihood() -> None:
+    from mlncla.learning.cll import conditional_likelihood
+    from mlncla.learning.data import training_worlds
+    from mlncla.structure.scoring import PllState
+
+    model = FRUIT + "HasColour(o, +c) => Ripe(o)\n!HasColour(o, c) v !HasColour(o, c2) v Ripe(o)\n"
+    mln = parse_mln(model + "Ripe(o)\n")
+    worlds = training_worlds(mln, [parse_database(_fruit(np.random.default_rng(1), 12))])
+    expanded = mln.with_signature(worlds[0].signature)
+    free = np.ones(len(expanded), dtype=bool)
+    state, _ = PllState.from_worlds(expanded, worlds, ["Ripe"], free=free, weighting="none")
+    exact = conditional_likelihood(expanded, worlds, ["Ripe"])
+    for weights in np.random.default_rng(2).normal(size=(3, len(expanded))):
+        z = state.delta @ weights
+        value, _ = exact.value_and_gradient(weights)
+        assert -float(np.sum(softplus(z))) == pytest.approx(value, rel=1e-12, abs=1e-12)
