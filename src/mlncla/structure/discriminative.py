@@ -10,7 +10,7 @@ query predicates given the evidence, not by the pseudo-likelihood::
         candidates <- the beam and the refinements of the model's clauses and of the beam
                       with exactly one query literal, positive (the head), every other
                       literal an evidence predicate (the body)
-        screen each: training CLL gain with only its own weights learned, the rest fixed
+        screen each: held-out CLL gain with only its own weights learned, the rest fixed
         score the estimated_best best: held-out CLL over k folds, every weight re-learned
         gain <- held-out CLL gain - penalty * literals
         stop unless the best gain is > 0; add it; beam <- the beam_size best
@@ -72,6 +72,10 @@ from mlncla.syntax.printer import format_formula
 
 __all__ = ["learn_discriminative"]
 
+# Newton steps of a screening fit: two give the ranking (the first is the score test's
+# quadratic step); the candidates kept are then fitted to convergence.
+_SCREEN_STEPS = 2
+
 log = logging.getLogger(__name__)
 
 
@@ -79,7 +83,8 @@ log = logging.getLogger(__name__)
 class _Scored:
     clause: Clause  # the family (template), canonical
     columns: NDArray[np.int64]  # its members with a non-empty column
-    gain: float  # held-out CLL gain
+    gain: float  # held-out CLL gain, net of the length penalty
+    value: float  # the held-out CLL with it
     fold_weights: tuple[NDArray[np.float64], ...]  # per fold, the model's and its weights
 
 
@@ -92,6 +97,11 @@ class _Folds:
         self.folds = folds
         self.weights = tuple(np.array(state.weights) for _ in range(folds))
         self.value, self.weights = self.held_out(state.delta.tocsc(), self.weights)
+
+    @property
+    def z(self) -> list[NDArray[np.float64]]:
+        """Per fold, Delta times the fold's weights (every row)."""
+        return [np.asarray(self.state.delta @ w) for w in self.weights]
 
     def held_out(
         self, delta: csc_matrix, starts: Sequence[NDArray[np.float64]]
@@ -166,6 +176,7 @@ def newton(
     offset: NDArray[np.float64],
     start: NDArray[np.float64],
     stdev: float,
+    max_steps: int = 100,
 ) -> tuple[NDArray[np.float64], float]:
     """argmax and max of  f(x) = -sum_l a_l softplus(offset_l + M_l x) - |x|^2 / (2 sigma^2).
 
@@ -184,7 +195,7 @@ def newton(
 
     x = np.array(start, dtype=np.float64)
     current = value(x)
-    for _ in range(100):
+    for _ in range(max_steps):
         s = logistic(offset + matrix @ x)
         g = -(matrix_t @ (atom_weight * s)) - precision * x
         a = csr_matrix(matrix.multiply(np.sqrt(atom_weight * s * (1 - s))[:, None]))
@@ -312,8 +323,9 @@ def _search(
             break
         counts["iterations"] += 1
         families = _candidates(model, beam, language, query, known, cache, options)
+        zs = folds.z
         screened = sorted(
-            ((_screen(state, cache, ids), clause, ids) for clause, ids in families),
+            ((_screen(folds, zs, cache, ids), clause, ids) for clause, ids in families),
             key=lambda s: -s[0],
         )
         counts["screened"] += len(screened)
@@ -324,15 +336,17 @@ def _search(
             value, fitted = folds.held_out(matrix, starts)
             counts["evaluated"] += 1
             gain = value - folds.value - options.penalty * len(clause)
-            best.append(_Scored(clause, ids, gain, fitted))
+            best.append(_Scored(clause, ids, gain, value, fitted))
         best.sort(key=lambda s: -s.gain)
+        for b in best:
+            log.debug("held-out gain %.4g: %s", b.gain, b.clause.format(language.signature))
         if not best or best[0].gain <= 0:
             break
         chosen = best[0]
         rows, values = _stack(cache, chosen.columns)
         state = _refit(state.with_columns(rows, values, len(chosen.columns)))
         folds.state, folds.weights = state, chosen.fold_weights
-        folds.value += chosen.gain
+        folds.value = chosen.value
         known.add(chosen.clause)
         model.append(chosen.clause)
         added.append((chosen.clause, chosen.gain))
@@ -426,15 +440,33 @@ def _candidates(
     return chosen
 
 
-def _screen(state: PllState, cache: ColumnCache, ids: NDArray[np.int64]) -> float:
-    """Training CLL gain of a family with only its own weights learned (the rest fixed)."""
-    matrix = cache.matrix(ids)
+def _screen(
+    folds: _Folds, zs: Sequence[NDArray[np.float64]], cache: ColumnCache, ids: NDArray[np.int64]
+) -> float:
+    """Held-out CLL gain of a family with only its own weights learned (two Newton steps),
+    fold by fold (the model's weights fixed at each fold's): cheap, and as wary of
+    over-fitting as the score itself (a training-set screen prefers large families that
+    fit noise)."""
+    matrix = cache.matrix(ids)  # CSC: its indices are rows
     rows = np.unique(matrix.indices)
     block = matrix[rows].tocsr()
-    offset = state.z[rows]
-    before = -float(np.dot(state.atom_weight[rows], softplus(offset)))
-    _, after = newton(block, state.atom_weight[rows], offset, np.zeros(len(ids)), state.stdev)
-    return after - before
+    weight = folds.state.atom_weight[rows]
+    fold_of_row = folds.fold_of_row[rows]
+    gain = 0.0
+    for fold, z in enumerate(zs):
+        train, held = fold_of_row != fold, fold_of_row == fold
+        offset = z[rows]
+        v, _ = newton(
+            block[train],
+            weight[train],
+            offset[train],
+            np.zeros(len(ids)),
+            folds.state.stdev,
+            max_steps=_SCREEN_STEPS,
+        )
+        after = offset[held] + block[held] @ v
+        gain += float(np.dot(weight[held], softplus(offset[held]) - softplus(after)))
+    return gain
 
 
 def _refit(state: PllState) -> PllState:
