@@ -57,6 +57,7 @@ AFFORDANCE_RUNS: list[tuple[str, dict[str, Any]]] = [
     ),
 ]
 PLANTED_SEEDS = 10
+DISCRIMINATIVE_SEEDS = (0, 1, 2)  # the seed shuffles the held-out folds
 PLANTED_DEFAULT_SEEDS = 3
 
 
@@ -189,42 +190,54 @@ def discriminative() -> list[dict[str, Any]]:
         f"{lit.predicate}({','.join(lit.args)})"
         for lit in load_database(data / "test_truth.db").literals
     }
-    started, cpu = time.perf_counter(), time.process_time()
-    result = learn_structure(mln, [train], query=["HasAffordance"], discriminative=True)
-    cpu, wall = time.process_time() - cpu, time.perf_counter() - started
-    auc, largest = _auc(result.mln, data, truth)
     hand = learn_weights(
         load_mln(data / "affordance.mln"), [train], method="discriminative", query=["HasAffordance"]
     )
     hand_auc, _ = _auc(hand.mln, data, truth)
-    print(
-        f"discriminative  {len(result.clauses)} templates ({len(result.mln)} formulas)  "
-        f"test AUC {auc:.4f} (hand-written {hand_auc:.4f})  {cpu:.1f} s CPU, {wall:.1f} s wall"
-    )
-    for clause in result.clauses:
-        print(f"    {clause.gain:8.2f}  {clause.formulas:5d} formulas  {clause.formula}")
-    return [
-        {
-            "case": "affordance, discriminative",
-            "options": "query HasAffordance, discriminative, defaults (5 folds, seed 0)",
-            "objects": 40,
-            "cpu_s": cpu,
-            "wall_s": wall,
-            "templates": [
-                {"formula": c.formula, "formulas": c.formulas, "held_out_gain": c.gain}
-                for c in result.clauses
-            ],
-            "formulas": len(result.mln),
-            "held_out_cll": [result.initial_score, result.score],
-            "rounds": result.iterations,
-            "candidates_screened": result.candidates,
-            "candidates_held_out_scored": result.evaluations,
-            "families_grounded": result.groundings,
-            "test_auc": auc,
-            "hand_written_test_auc": hand_auc,
-            "largest_test_component": largest,
-        }
-    ]
+    rows = []
+    for seed in DISCRIMINATIVE_SEEDS:
+        started, cpu = time.perf_counter(), time.process_time()
+        result = learn_structure(
+            mln, [train], query=["HasAffordance"], discriminative=True, seed=seed
+        )
+        cpu, wall = time.process_time() - cpu, time.perf_counter() - started
+        auc, largest = _auc(result.mln, data, truth)
+        print(
+            f"discriminative seed {seed}  {len(result.clauses)} templates "
+            f"({len(result.mln)} formulas)  test AUC {auc:.4f} (hand-written {hand_auc:.4f})  "
+            f"{cpu:.1f} s CPU, {wall:.1f} s wall"
+        )
+        for clause in result.clauses:
+            print(f"    {clause.gain:8.2f}  {clause.formulas:5d} formulas  {clause.formula}")
+        rows.append(
+            {
+                "case": "affordance, discriminative",
+                "options": f"query HasAffordance, discriminative, 5 folds, seed {seed}",
+                "seed": seed,
+                "objects": 40,
+                "cpu_s": cpu,
+                "wall_s": wall,
+                "templates": [
+                    {
+                        "formula": c.formula,
+                        "formulas": c.formulas,
+                        "held_out_gain": c.gain,
+                        "largest_weight": c.weight,
+                    }
+                    for c in result.clauses
+                ],
+                "formulas": len(result.mln),
+                "held_out_cll": [result.initial_score, result.score],
+                "rounds": result.iterations,
+                "candidates_screened": result.candidates,
+                "candidates_held_out_scored": result.evaluations,
+                "families_grounded": result.groundings,
+                "test_auc": auc,
+                "hand_written_test_auc": hand_auc,
+                "largest_test_component": largest,
+            }
+        )
+    return rows
 
 
 def main() -> None:
