@@ -25,7 +25,9 @@ def register(commands: Any) -> None:
         "formulas) by Kok & Domingos' beam search, as Alchemy's learnstruct: candidates "
         "grow, shrink or flip one literal at a time and are scored by the weighted "
         "pseudo-log-likelihood minus a penalty per literal. Writes the learned MLN, one "
-        "weighted formula per line with '+' templates expanded, which Alchemy reads.",
+        "weighted formula per line with '+' templates expanded, which Alchemy reads. "
+        "--discriminative -q P scores '+' templates by the held-out conditional "
+        "log-likelihood of P given the evidence instead.",
     )
     parser.add_argument("model", type=Path, metavar="MODEL.mln")
     parser.add_argument(
@@ -69,7 +71,8 @@ def register(commands: Any) -> None:
         type=predicate_list,
         default=None,
         metavar="PRED[,PRED]",
-        help="score the pseudo-likelihood of these predicates only (Alchemy's -ne)",
+        help="score the pseudo-likelihood of these predicates only (Alchemy's -ne); "
+        "with --discriminative, the predicates to predict",
     )
     parser.add_argument(
         "--no-constants",
@@ -80,6 +83,25 @@ def register(commands: Any) -> None:
         "--multiple-databases",
         action="store_true",
         help="each -t file is its own world (no shared constants)",
+    )
+    parser.add_argument(
+        "--discriminative",
+        action="store_true",
+        help="score clauses by the held-out conditional log-likelihood of the -q predicates "
+        "given the evidence, with '+' template candidates (one query literal each)",
+    )
+    parser.add_argument(
+        "--folds", type=int, default=5, metavar="K", help="held-out folds (default 5)"
+    )
+    parser.add_argument(
+        "--seed", type=int, default=0, metavar="N", help="shuffles the folds (default 0)"
+    )
+    parser.add_argument(
+        "--max-scored",
+        type=int,
+        default=None,
+        metavar="N",
+        help="stop searching once N candidates are scored (default: no limit)",
     )
     parser.set_defaults(run=run)
 
@@ -103,6 +125,10 @@ def run(args: argparse.Namespace) -> int:
             max_clauses=args.max_clauses,
             constants=not args.no_constants,
             separate_databases=args.multiple_databases,
+            discriminative=args.discriminative,
+            folds=args.folds,
+            seed=args.seed,
+            max_scored=args.max_scored,
             progress=lambda clauses, score: bar(clauses, args.max_clauses, f"score {score:.5g}"),
         )
     if args.output is not None:
@@ -117,17 +143,31 @@ def run(args: argparse.Namespace) -> int:
 def summary(result: StructureResult) -> str:
     """What the search did and the clauses it kept, best first, as text."""
     added = len(result.clauses)
-    lines = [
-        f"structure search: {added} clause{'s' if added != 1 else ''} added in "
-        f"{result.iterations} beam searches ({result.candidates:,} candidates screened, "
-        f"{result.evaluations:,} re-scored, {result.groundings:,} clause families grounded), "
-        f"score {result.initial_score:.6g} -> {result.score:.6g}, {result.wall_time:.2f} s"
-    ]
+    if result.options.discriminative:
+        head = (
+            f"discriminative structure search: {added} template{'s' if added != 1 else ''} "
+            f"added in {result.iterations} rounds ({result.candidates:,} candidates screened, "
+            f"{result.evaluations:,} scored held out, {result.groundings:,} clause families "
+            f"grounded), held-out CLL {result.initial_score:.6g} -> {result.score:.6g}"
+        )
+    else:
+        head = (
+            f"structure search: {added} clause{'s' if added != 1 else ''} added in "
+            f"{result.iterations} beam searches ({result.candidates:,} candidates screened, "
+            f"{result.evaluations:,} re-scored, {result.groundings:,} clause families "
+            f"grounded), score {result.initial_score:.6g} -> {result.score:.6g}"
+        )
+    lines = [f"{head}, {result.wall_time:.2f} s"]
     if result.clauses:
         width = max(len("weight"), *(len(f"{c.weight:.3f}") for c in result.clauses))
         lines.append(f"  {'gain':>8}  {'weight':>{width}}  clause")
         for clause in sorted(result.clauses, key=lambda c: -c.gain):
-            lines.append(f"  {clause.gain:8.4f}  {clause.weight:{width}.3f}  {clause.formula}")
+            many = (
+                f"  ({clause.formulas} formulas, largest |weight|)" if clause.formulas > 1 else ""
+            )
+            lines.append(
+                f"  {clause.gain:8.4f}  {clause.weight:{width}.3f}  {clause.formula}{many}"
+            )
     if result.pruned:
         lines.append(f"pruned {len(result.pruned)}: {'; '.join(result.pruned)}")
     return "\n".join(lines) + "\n"

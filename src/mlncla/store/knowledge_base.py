@@ -262,7 +262,7 @@ class KnowledgeBase:
             if meta.get("checksum") != meta_checksum(meta.items()):
                 raise damaged(self.path, "the meta table (configuration)", "checksum mismatch")
             try:
-                self._config = LearnerConfig(**json.loads(meta["config"]))
+                self._config = LearnerConfig.from_stored(json.loads(meta["config"]))
             except (KeyError, ValueError, TypeError, MlnclaError) as error:
                 raise damaged(
                     self.path, "the configuration", f"it does not parse ({error})"

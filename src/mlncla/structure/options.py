@@ -24,9 +24,11 @@ class StructureOptions:
         ``-maxNumPredicates 6``, ``-minWt 0.01``.
     max_clauses
         Stop after adding this many clauses (``None``: when no clause improves the score).
-    time_budget
-        Stop searching for further clauses once this many seconds have passed (the clause
-        search under way finishes; pruning and the final fit follow). ``None``: no limit.
+    max_scored
+        Stop searching for further clauses once this many candidates have been scored
+        (screened; the clause search under way finishes, pruning and the final fit
+        follow). ``None``: no limit. A count, never a time: the same data and options give
+        the same clauses and weights whatever the machine or its load.
     max_iterations
         Beam-search iterations (refinement rounds) per clause searched for.
     best_unchanged_limit
@@ -50,7 +52,15 @@ class StructureOptions:
         than on per-constant base rates.
     prior_stdev, pll_weighting
         Gaussian prior N(0, stdev^2) on every weight and the PLL's atom weighting, as in
-        generative weight learning (Alchemy: 100, every predicate weighted equally).
+        weight learning (``None``: 100 generative, as Alchemy, 2 discriminative; every
+        predicate weighted equally).
+    discriminative
+        Score candidates by the held-out conditional log-likelihood of the query
+        predicates given the evidence, with ``+``-template candidates
+        (``structure.discriminative``), instead of the pseudo-log-likelihood.
+    folds, seed
+        The discriminative score's held-out folds (query atoms grouped by their first
+        argument) and the seed that shuffles the groups into them.
     prune
         At the end, remove every added clause whose removal does not lower the score.
     """
@@ -61,7 +71,7 @@ class StructureOptions:
     max_literals: int = 6
     min_weight: float = 0.01
     max_clauses: int | None = None
-    time_budget: float | None = None
+    max_scored: int | None = None
     max_iterations: int = 10
     best_unchanged_limit: int = 2
     estimated_best: int = 10
@@ -70,9 +80,12 @@ class StructureOptions:
     constants: bool = True
     max_domain_constants: int = 100
     constant_units: bool = True
-    prior_stdev: float = 100.0
+    prior_stdev: float | None = None
     pll_weighting: str = "predicate"
     prune: bool = True
+    discriminative: bool = False
+    folds: int = 5
+    seed: int = 0
 
     def __post_init__(self) -> None:
         positive = Integer(low=1)
@@ -84,7 +97,7 @@ class StructureOptions:
             max_literals=positive,
             min_weight=Real(low=0),
             max_clauses=Integer(low=1, optional=True),
-            time_budget=Real(low=0, open_low=True, optional=True),  # seconds
+            max_scored=Integer(low=1, optional=True),
             max_iterations=positive,
             best_unchanged_limit=positive,
             estimated_best=positive,
@@ -93,10 +106,20 @@ class StructureOptions:
             constants=Flag(),
             max_domain_constants=positive,
             constant_units=Flag(),
-            prior_stdev=Real(low=0, open_low=True),
+            prior_stdev=Real(low=0, open_low=True, optional=True),
             pll_weighting=OneOf(*WEIGHTINGS),
             prune=Flag(),
+            discriminative=Flag(),
+            folds=Integer(low=2),
+            seed=Integer(low=0),
         )
+
+    @property
+    def resolved_prior_stdev(self) -> float:
+        """The prior's stdev in effect: the given one, or 2 discriminative, 100 generative."""
+        if self.prior_stdev is not None:
+            return self.prior_stdev
+        return 2.0 if self.discriminative else 100.0
 
     def describe(self) -> str:
         """``name=value`` for every option, in declaration order."""
