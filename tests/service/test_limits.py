@@ -141,14 +141,15 @@ def test_a_disconnected_client_frees_its_worker_within_a_second(
 
 
 def test_a_step_past_its_time_limit_stores_nothing(pooled: Service, zhu2014: Path) -> None:
-    big = "".join(plan.popitem()[1] for plan in step_texts(zhu2014, 3, 1, size=40))
+    # 480 new objects: about 1 s of learning on a quiet machine, far past the limit
+    big = "".join(plan.popitem()[1] for plan in step_texts(zhu2014, 12, 1, size=40))
     before = _files(pooled.kb)
     history = pooled.client.get("/history").json()
-    response = pooled.client.post("/steps", json={"evidence": big, "timeout": 0.3})
+    response = pooled.client.post("/steps", json={"evidence": big, "timeout": 0.1})
     assert response.status_code == 504, response.text
     body = response.json()
     assert body["message"] == (
-        "the learning step did not finish within its time limit of 0.3 s and was stopped; "
+        "the learning step did not finish within its time limit of 0.1 s and was stopped; "
         "nothing was stored"
     )
     assert "--step-timeout" in body["hint"]
