@@ -244,7 +244,14 @@ def test_a_read_only_file_system_and_a_full_disk_for_real(world: Path, zhu2014: 
     assert not (ro / "robot.kb").exists()  # the mounts were private to the child
 
 
-@pytest.mark.skipif(not _can("setpriv", "--reuid=65534"), reason="needs root and setpriv")
+# (the unprivileged user must be able to run this interpreter: one installed under root's
+# home, such as pyenv's, is not readable by it)
+@pytest.mark.skipif(
+    not _can(
+        "setpriv", "--reuid=65534", "--regid=65534", "--clear-groups", sys.executable, "-c", "pass"
+    ),
+    reason="needs root, setpriv, and an interpreter the unprivileged user can run",
+)
 def test_a_read_only_folder_and_file_for_an_unprivileged_user(world: Path) -> None:
     locked, open_folder = world / "locked", world / "open"
     for folder in (locked, open_folder):

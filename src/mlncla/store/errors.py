@@ -207,7 +207,7 @@ def storage_error(path: Path, what: str, error: sqlite3.Error) -> KnowledgeBaseE
             f"{path}: cannot finish {what}: the file cannot be opened or read ({detail})",
             hint=f"check that {path} exists, is on a mounted disk and is readable",
         )
-    if name.startswith("SQLITE_IOERR"):
+    if name.startswith("SQLITE_IOERR") or "disk i/o error" in lowered:  # (3.10: no name)
         cause, fix = _full_cause(path)
         if cause.startswith("the disk is full"):
             # e.g. the -shm file could not be grown: SQLite says "disk I/O error"
