@@ -305,7 +305,7 @@ def test_errors_pickle_with_position() -> None:
 
 
 def test_every_error_class_is_an_mlncla_error_and_a_builtin() -> None:
-    builtins = (ValueError, KeyError, OSError, MemoryError)
+    builtins = (ValueError, KeyError, OSError, MemoryError, RuntimeError)
     for name in errors.__all__:
         cls = getattr(errors, name)
         if isinstance(cls, type) and issubclass(cls, Exception) and cls is not errors.MlnclaError:

@@ -17,6 +17,7 @@ __all__ = [
     "ArityError",
     "BlockConstraintError",
     "ContradictoryEvidenceError",
+    "ConvergenceError",
     "DeclarationError",
     "DomainError",
     "EvidenceError",
@@ -189,6 +190,11 @@ class HardConstraintError(GroundingError):
 
 class InferenceError(MlnclaError, ValueError):
     """Inference was asked something it cannot answer (unknown atom, bad option)."""
+
+
+class ConvergenceError(MlnclaError, RuntimeError):
+    """Asked to be strict, sampling did not converge (its chains disagree, or SampleSAT
+    could not keep the constraints): the marginals cannot be trusted."""
 
 
 class OutOfMemoryError(MlnclaError, MemoryError):

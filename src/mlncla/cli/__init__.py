@@ -9,7 +9,7 @@ import sys
 from collections.abc import Sequence
 
 from mlncla.cli.commands import COMMANDS
-from mlncla.errors import MlnclaError
+from mlncla.errors import ConvergenceError, MlnclaError
 from mlncla.version import __version__
 
 __all__ = ["build_parser", "main"]
@@ -43,12 +43,17 @@ def _command(argv: Sequence[str]) -> str:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the CLI; returns the exit status (0 ok, 1 bad input, 2 bad usage)."""
+    """Run the CLI; returns the exit status (0 ok, 1 bad input, 2 bad usage, 3 not
+    converged under ``--strict``)."""
     argv = list(sys.argv[1:] if argv is None else argv)
     try:
         # (building a command's parser may already say that an optional extra is missing)
         args = build_parser(_command(argv)).parse_args(argv)
         status: int = args.run(args)
+    except ConvergenceError as error:
+        # (its own status: the input was fine, the answer is not trustworthy)
+        print(f"error: {error}", file=sys.stderr)
+        return 3
     except MlnclaError as error:
         print(f"error: {error}", file=sys.stderr)
         return 1

@@ -9,6 +9,8 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -23,7 +25,7 @@ from mlncla.cli.options import (
     write_output,
 )
 from mlncla.cli.progress import progress_bar
-from mlncla.errors import SemanticError
+from mlncla.errors import ConvergenceError, SemanticError
 from mlncla.grounding import GroundingOptions
 from mlncla.inference import explain, infer
 from mlncla.inference.assumptions import check_world_options
@@ -43,7 +45,7 @@ def register(commands: Any) -> None:
         "--exact-max-table; by Gibbs sampling on others without hard or near-deterministic "
         "formulas; by MC-SAT on the rest. Sampled "
         "components run several chains; one that has not converged (split-R-hat > 1.1) is "
-        "reported as a warning.",
+        "reported as a warning (with --strict: an error, exit status 3).",
     )
     add_model_arguments(parser)
     parser.add_argument(
@@ -135,6 +137,12 @@ def register(commands: Any) -> None:
     )
     parser.add_argument("--format", choices=("result", "json"), default="result")
     parser.add_argument(
+        "--strict",
+        action="store_true",
+        help="a sampled component that has not converged is an error (exit status 3; with "
+        "--format json, a JSON error on stdout) instead of a warning",
+    )
+    parser.add_argument(
         "--explain",
         action="append",
         default=[],
@@ -172,7 +180,7 @@ def run(args: argparse.Namespace) -> int:
         closed_world=args.closed_world,
         max_atoms=args.max_ground_atoms,
     )
-    with progress_bar("sampling") as progress:
+    with progress_bar("sampling") as progress, _json_error(args.format == "json"):
         result = infer(
             mln,
             evidence,
@@ -185,6 +193,7 @@ def run(args: argparse.Namespace) -> int:
             exact_max_atoms=args.exact_max_atoms,
             exact_max_table=args.exact_max_table,
             grounding=grounding,
+            strict=args.strict,
             progress=progress,
         )
     explanations = [explain(result, atom.replace(" ", "")) for atom in args.explain]
@@ -229,3 +238,22 @@ def run(args: argparse.Namespace) -> int:
         for e in explanations:
             print(e.format(), file=sys.stderr if args.output is None else sys.stdout)
     return 0
+
+
+@contextmanager
+def _json_error(enabled: bool) -> Iterator[None]:
+    """With ``--format json``, a convergence error is also a JSON object on stdout (the
+    same keys as the service's error bodies), so that a script reading the answer there
+    reads why there is none; ``main`` prints it on stderr and exits 3."""
+    try:
+        yield
+    except ConvergenceError as error:
+        if enabled:
+            body = {
+                "error": type(error).__name__,
+                "message": error.message,
+                "hint": error.hint,
+                "text": str(error),
+            }
+            sys.stdout.write(json.dumps(body, indent=2) + "\n")
+        raise

@@ -12,7 +12,8 @@ probable state (exact argmax or max-product where they fit, MaxWalkSAT on the ot
 Samplers run ``chains`` chains (seeds derived from ``seed``; ``samples`` kept in total) and
 report Rao-Blackwellised marginals, their effective sample sizes and split-R-hat; a
 component whose R-hat exceeds ``RHAT_LIMIT`` is named in ``Diagnostics.warnings`` (and
-logged).
+logged), followed by one summary line naming the worst; with ``strict`` it is a
+:class:`~mlncla.errors.ConvergenceError` instead (:mod:`mlncla.inference.convergence`).
 """
 
 from __future__ import annotations
@@ -38,14 +39,15 @@ from mlncla.inference.advice import gibbs_on_hard_warnings
 from mlncla.inference.algorithms import ALGORITHMS, LocalSolution, SamplerOptions
 from mlncla.inference.assumptions import assumption_warnings
 from mlncla.inference.chains import per_chain_samples
+from mlncla.inference.convergence import Unconverged, check_convergence, convergence_warnings
 from mlncla.inference.dispatch import solve_exact_part
 from mlncla.inference.queries import resolve_query
 from mlncla.inference.result import Diagnostics, InferenceResult
-from mlncla.inference.subnetwork import LocalNetwork, select_components
+from mlncla.inference.subnetwork import select_components
 from mlncla.model.evidence import Database, Evidence
 from mlncla.model.mln import MLN
 from mlncla.model.query import QueryAtom
-from mlncla.options import InstanceOf, Integer, OneOf, resolve, validate
+from mlncla.options import Flag, InstanceOf, Integer, OneOf, resolve, validate
 
 __all__ = ["InferenceOptions", "infer"]
 
@@ -58,8 +60,6 @@ METHODS = ("auto", "exact", "mcsat", "gibbs", "map")
 # sweep, and on weakly coupled models mixing better) is accurate; above it the chain
 # can freeze, which is what MC-SAT's slice moves are for (Poon & Domingos 2006, sec. 5).
 NEAR_DETERMINISTIC_WEIGHT = 5.0
-# Split-R-hat above this flags a sampled component as not converged (Gelman et al.).
-RHAT_LIMIT = 1.1
 
 logger = logging.getLogger(__name__)
 
@@ -84,6 +84,9 @@ class InferenceOptions:
     grounding
         :class:`~mlncla.grounding.GroundingOptions` (default: identical clauses of
         different formulas merged, as Alchemy).
+    strict
+        A sampled component that has not converged is a
+        :class:`~mlncla.errors.ConvergenceError` instead of a warning.
 
     >>> InferenceOptions(method="mcsat", samples=500).samples
     500
@@ -97,6 +100,7 @@ class InferenceOptions:
     seed: int | None = None
     chains: int = 4
     grounding: GroundingOptions | None = None
+    strict: bool = False
 
     def __post_init__(self) -> None:
         validate(
@@ -109,6 +113,7 @@ class InferenceOptions:
             seed=Integer(optional=True),
             chains=Integer(low=1, high=64),
             grounding=InstanceOf(GroundingOptions, optional=True),
+            strict=Flag(),
         )
 
 
@@ -159,6 +164,8 @@ def infer(
         A bad option (name or value).
     InferenceError
         A bad query or weights.
+    ConvergenceError
+        With ``strict``: a sampled component has not converged.
     MlnSyntaxError, UndeclaredPredicateError, ArityError, DomainError
         A query is malformed or does not fit the model.
 
@@ -206,7 +213,7 @@ def infer(
     state = np.zeros(n_all, dtype=np.int8)
     n_eff = np.full(n_all, np.inf)
     rhat = np.full(n_all, np.nan)
-    unsatisfied = unmet = proposed = accepted = 0
+    unsatisfied = unmet = proposed = accepted = sampled_failures = 0
     probability[exact.variables] = exact.marginals
     state[exact.variables] = exact.map_state
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -219,6 +226,7 @@ def infer(
     for message in given:
         logger.info(message)
     warnings: list[str] = []
+    unconverged: list[Unconverged] = []
     if options.method == "gibbs" and len(sampled):
         flagged = near_deterministic(network, components, w)
         warnings += gibbs_on_hard_warnings(
@@ -255,7 +263,18 @@ def infer(
         accepted += result.moves[1]
         if result.rhat is not None:
             rhat[local.variables] = result.rhat
-            warnings += _convergence_warnings(evidence, components, local, result, name)
+            found = convergence_warnings(evidence, components, local, result, name)
+            warnings += found[0]
+            unconverged += found[1]
+            sampled_failures += result.failures
+
+    warnings += check_convergence(
+        unconverged,
+        sampled_failures,
+        strict=options.strict,
+        exact_max_table=options.exact_max_table,
+        needed_table=exact.needed_table,
+    )
 
     for message in warnings:
         logger.warning(message)
@@ -346,30 +365,3 @@ def _group_seed(seed: int | None, k: int) -> int | None:
     if seed is None:
         return None
     return int(np.random.SeedSequence([seed, k]).generate_state(1, dtype=np.uint64)[0] >> 1)
-
-
-def _convergence_warnings(
-    evidence: Evidence,
-    components: Components,
-    local: LocalNetwork,
-    result: LocalSolution,
-    name: str,
-) -> list[str]:
-    assert result.rhat is not None
-    worst = np.full(local.n_components, 1.0)
-    np.maximum.at(worst, local.component, np.nan_to_num(result.rhat, nan=1.0))
-    messages = []
-    for c in np.flatnonzero(worst > RHAT_LIMIT):
-        members = np.flatnonzero(local.component == c)
-        atom = int(components.variables[local.variables[members[np.argmax(result.rhat[members])]]])
-        messages.append(
-            f"{name}: a component of {len(members)} atoms has not converged (split R-hat "
-            f"{worst[c]:.2f} > {RHAT_LIMIT} at {evidence.index.format_atom(atom)}); its "
-            "marginals may be wrong: raise samples and burn_in, or use another method"
-        )
-    if result.failures:
-        messages.append(
-            f"{name}: {result.failures} sampling steps could not keep every constraint "
-            "(a SampleSAT walk was cut short); the marginals may be biased"
-        )
-    return messages
