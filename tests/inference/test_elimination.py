@@ -393,3 +393,13 @@ def test_infer_json_reports_the_solvers(tmp_path: Path, capsys: pytest.CaptureFi
     assert main([*args, "--format", "json", "--exact-max-table", "0", "--samples", "100"]) == 0
     d = json.loads(capsys.readouterr().out)["diagnostics"]
     assert (d["exact_components"], d["sampled_components"]) == (0, 1)
+
+
+@pytest.mark.parametrize("method", ["exact", "auto"])
+def test_a_component_without_a_feasible_world_is_an_error_not_a_warning(method: str) -> None:
+    # Q(x) <=> x = y for every y: no world satisfies it; the enumeration's running
+    # log-sum-exp must not compute -inf - -inf on the way (warnings are errors here).
+    mln = parse_mln("t = {A, B, C}\nQ(t)\nP(t)\n(Q(x) <=> x = y).\nP(x).\n")
+    db = parse_database("P(A)\nP(B)\nP(C)\n")
+    with pytest.raises(HardConstraintError, match="cannot all be true"):
+        infer(mln, [db], query=["Q"], method=method)

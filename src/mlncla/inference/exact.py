@@ -143,7 +143,10 @@ def _solve_group(
         chunk_max = scores.max(axis=1)
         new_max = np.maximum(running_max, chunk_max)
         finite = np.isfinite(new_max)
-        scale_old = np.where(finite, np.exp(np.where(finite, running_max - new_max, 0.0)), 0.0)
+        # (subtracted only where the maximum is finite: -inf - -inf, a component with no
+        # feasible world so far, is not computed)
+        gap = np.subtract(running_max, new_max, out=np.zeros(n), where=finite)
+        scale_old = np.where(finite, np.exp(gap), 0.0)
         shifted = np.where(
             finite[:, None], scores - np.where(finite, new_max, 0.0)[:, None], -np.inf
         )
