@@ -67,7 +67,7 @@ from mlncla.structure.learn import (
     searched_and_scored,
 )
 from mlncla.structure.options import StructureError, StructureOptions
-from mlncla.structure.scoring import PllState
+from mlncla.structure.scoring import PllState, backtrack
 from mlncla.syntax.printer import format_formula
 
 __all__ = ["learn_discriminative"]
@@ -203,16 +203,10 @@ def newton(
         slope = float(np.dot(g, step))
         if slope < 1e-10:  # the Newton decrement: converged
             break
-        t = 1.0
-        while t > 1e-10:
-            trial = x + t * step
-            trial_value = value(trial)
-            if trial_value >= current + 1e-4 * t * slope:
-                break
-            t *= 0.5
-        else:
+        moved = backtrack(value, x, step, current, slope)
+        if moved is None:
             break
-        x, current = trial, trial_value
+        x, current = moved
     return x, current
 
 

@@ -19,7 +19,7 @@ estimates, the first a lower bound of the second:
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -300,14 +300,28 @@ def maximize(
         hessian[np.diag_indices(k)] += precision
         step = np.linalg.solve(hessian, g)
         slope = float(np.dot(g, step))
-        t = 1.0
-        while t > 1e-10:
-            trial = x + t * step
-            trial_value = value(trial)
-            if trial_value >= current + 1e-4 * t * slope:
-                break
-            t *= 0.5
-        else:
+        moved = backtrack(value, x, step, current, slope)
+        if moved is None:
             break
-        x, current = trial, trial_value
+        x, current = moved
     return x, current
+
+
+def backtrack(
+    value: Callable[[NDArray[np.float64]], float],
+    x: NDArray[np.float64],
+    step: NDArray[np.float64],
+    current: float,
+    slope: float,
+) -> tuple[NDArray[np.float64], float] | None:
+    """The first point ``x + t step``, t = 1, 1/2, 1/4, ..., whose ``value`` rises by at
+    least 1e-4 t ``slope`` (Armijo's condition for a maximisation), with its value; None
+    when t falls below 1e-10 first."""
+    t = 1.0
+    while t > 1e-10:
+        trial = x + t * step
+        trial_value = value(trial)
+        if trial_value >= current + 1e-4 * t * slope:
+            return trial, trial_value
+        t *= 0.5
+    return None
