@@ -18,10 +18,10 @@ from mlncla.cli.commands import HELP
 from mlncla.cli.options import (
     add_atom_limit,
     add_model_arguments,
+    add_world_arguments,
     check_output,
     model_path,
     path_list,
-    predicate_list,
     write_output,
 )
 from mlncla.cli.progress import progress_bar
@@ -66,24 +66,7 @@ def register(commands: Any) -> None:
         help="predicates (open world), ground atoms or patterns, e.g. "
         "'Smokes,Cancer(Anna),Friends(Anna,x)'",
     )
-    parser.add_argument(
-        "-cw",
-        "--closed-world",
-        type=predicate_list,
-        action="extend",
-        default=[],
-        metavar="PRED[,PRED]",
-        help="predicates without evidence to treat as closed world (not query predicates)",
-    )
-    parser.add_argument(
-        "-ow",
-        "--open-world",
-        type=predicate_list,
-        action="extend",
-        default=[],
-        metavar="PRED[,PRED]",
-        help="evidence predicates to treat as open world (unlisted atoms unknown)",
-    )
+    add_world_arguments(parser, alchemy_names=True)
     parser.add_argument("--method", default="auto", choices=METHODS)
     for flag, method in (("-ms", "mcsat"), ("-p", "gibbs"), ("-a", "map")):
         parser.add_argument(

@@ -11,6 +11,7 @@ from typing import Any
 from mlncla.cli.commands import HELP
 from mlncla.cli.options import (
     add_atom_limit,
+    add_world_arguments,
     check_output,
     predicate_list,
     write_output,
@@ -136,22 +137,7 @@ def register(commands: Any) -> None:
     query.add_argument("-e", "--evidence", type=Path, action="append", required=True)
     query.add_argument("-q", "--query", type=predicate_list, default=None, metavar="PRED[,PRED]")
     query.add_argument("--explain", action="append", default=[], metavar="ATOM")
-    query.add_argument(
-        "--closed-world",
-        type=predicate_list,
-        action="extend",
-        default=[],
-        metavar="PRED[,PRED]",
-        help="evidence predicates whose unlisted atoms are false (absent means false)",
-    )
-    query.add_argument(
-        "--open-world",
-        type=predicate_list,
-        action="extend",
-        default=[],
-        metavar="PRED[,PRED]",
-        help="evidence predicates whose unlisted atoms are unknown and summed over",
-    )
+    add_world_arguments(query)
     query.add_argument("-o", "--output", type=Path, default=None)
     add_atom_limit(query)
     query.add_argument("--format", choices=("result", "json"), default="result")

@@ -71,6 +71,26 @@ def model_path(positional: Path | None, flagged: list[Path]) -> Path:
     return given[0]
 
 
+def add_world_arguments(parser: argparse.ArgumentParser, *, alchemy_names: bool = False) -> None:
+    """``--closed-world`` and ``--open-world`` (read as ``args.closed_world`` and
+    ``args.open_world``, lists of predicate names); ``alchemy_names`` adds Alchemy's
+    ``-cw`` / ``-ow``."""
+    for world, meaning in (
+        ("closed", "are false (absent means false; not query predicates)"),
+        ("open", "are unknown and summed over"),
+    ):
+        names = (f"-{world[0]}w",) if alchemy_names else ()
+        parser.add_argument(
+            *names,
+            f"--{world}-world",
+            type=predicate_list,
+            action="extend",
+            default=[],
+            metavar="PRED[,PRED]",
+            help=f"evidence predicates whose unlisted atoms {meaning}",
+        )
+
+
 def add_atom_limit(parser: argparse.ArgumentParser) -> None:
     """``--max-ground-atoms N`` (read as ``args.max_ground_atoms``)."""
     parser.add_argument(
