@@ -52,14 +52,13 @@ from mlncla.syntax.mln_transformer import (
     MlnTransformer,
     TypeStatement,
 )
-from mlncla.syntax.model_cache import cached_model, grammar_cache, model_cache_dir
-from mlncla.syntax.printer import format_mln
+from mlncla.syntax.model_cache import cached_model, grammar_cache
 from mlncla.syntax.scoping import rename_shadowed
 from mlncla.syntax.signs import STAR, expand_signs
 from mlncla.syntax.source import SourceText, read_source, syntax_error
 from mlncla.syntax.type_items import type_constants
 
-__all__ = ["MAX_INCLUDE_DEPTH", "load_mln", "parse_mln", "save_mln"]
+__all__ = ["MAX_INCLUDE_DEPTH", "load_mln", "parse_mln"]
 
 _TYPE_NAME = re.compile(r"[A-Za-z_][A-Za-z0-9_']*(-[A-Za-z0-9_']+)*")
 
@@ -411,18 +410,3 @@ def load_mln(path: str | Path, *, signature: Signature | None = None) -> MLN:
     if signature is not None:
         return parse()
     return cached_model(resolved, source.text, parse)
-
-
-def save_mln(mln: MLN, path: str | Path) -> None:
-    """Write ``mln`` with one formula per line (``+`` templates expanded, as Alchemy's
-    ``learnwts`` writes them), and keep its parse in the model cache: the first
-    :func:`load_mln` of the file is then as fast as the later ones.
-
-    Raises
-    ------
-    OSError
-        The file cannot be written.
-    """
-    Path(path).write_text(format_mln(mln, expand=True))
-    if model_cache_dir() is not None:
-        load_mln(path)
