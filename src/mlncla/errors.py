@@ -184,6 +184,10 @@ class GroundingLimitError(GroundingError):
     """Grounding would exceed the configured size limit."""
 
 
+class FormulaSizeError(GroundingLimitError):
+    """A formula's quantifier expansion or conjunctive normal form is beyond its limit."""
+
+
 class HardConstraintError(GroundingError):
     """The evidence (or the hard formulas together) violates a hard formula."""
 

@@ -9,9 +9,10 @@ from collections.abc import Mapping, Sequence
 from itertools import product
 
 import pytest
-from hypothesis import example, given, settings
+from hypothesis import example, given, reject, settings
 from hypothesis import strategies as st
 
+from mlncla.errors import FormulaSizeError
 from mlncla.logic.formula import (
     And,
     Atom,
@@ -207,7 +208,12 @@ _x, _y = Variable("x"), Variable("y")
 @example(Not(Exists(("x", "y"), Iff(Atom("R", (_x, _y)), Equals(Variable("x", plus=True), A)))))
 def test_expanded_cnf_agrees_with_first_order_semantics(formula: Formula) -> None:
     expanded = expand_quantifiers(formula, {n: DOMAIN for n in NAMES})
-    cnf = to_cnf(expanded)
+    try:
+        # nested quantifiers under <=> can ask for 2^hundreds of clauses: such a formula is
+        # refused (tests/logic/test_formula_size.py), its semantics cannot be checked here
+        cnf = to_cnf(expanded, max_clauses=20_000)
+    except FormulaSizeError:
+        reject()
     nnf = negation_normal_form(formula)
     assert is_nnf(nnf)
     free = sorted(free_names(formula))

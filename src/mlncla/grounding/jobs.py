@@ -9,10 +9,13 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from mlncla.errors import FormulaSizeError
 from mlncla.grounding.program import FormulaProgram, compile_formula
 from mlncla.grounding.skeletons import SkeletonGroup, skeleton_groups
+from mlncla.logic.formula import Formula
 from mlncla.model.evidence import Evidence
 from mlncla.model.mln import MLN, FormulaTemplate
+from mlncla.syntax.printer import format_formula
 
 __all__ = ["TemplateJob", "template_jobs"]
 
@@ -55,7 +58,7 @@ def template_jobs(mln: MLN, evidence: Evidence) -> list[TemplateJob]:
             if group.templates[0] == t_index:
                 jobs.append(_group_job(group, mln, starts, evidence))
             continue
-        program = compile_formula(template.formula, dict(template.variable_domains), evidence.index)
+        program = _compile(template.formula, dict(template.variable_domains), evidence, template)
         positions = tuple(program.variables.index(v) for v in template.plus_variables)
         strides = _strides(program, positions)
         count = int(np.prod([program.variable_sizes[p] for p in positions], dtype=np.int64))
@@ -66,13 +69,26 @@ def template_jobs(mln: MLN, evidence: Evidence) -> list[TemplateJob]:
     return jobs
 
 
+def _compile(
+    formula: Formula, domains: dict[str, str], evidence: Evidence, template: FormulaTemplate
+) -> FormulaProgram:
+    try:
+        return compile_formula(formula, domains, evidence.index)
+    except FormulaSizeError as error:  # say which formula, and where it is written
+        raise FormulaSizeError(
+            f"formula '{format_formula(template.formula)}': {error.message}",
+            span=template.span,
+            hint=error.hint,
+        ) from None
+
+
 def _group_job(
     group: SkeletonGroup, mln: MLN, starts: NDArray[np.int64], evidence: Evidence
 ) -> TemplateJob:
     """One job for the templates of a skeleton group (each is a single formula)."""
     first = mln.templates[group.templates[0]]
     domains = dict(first.variable_domains) | dict(group.slots)
-    program = compile_formula(group.skeleton, domains, evidence.index)
+    program = _compile(group.skeleton, domains, evidence, first)
     positions = tuple(program.variables.index(v) for v, _ in group.slots)
     strides = _strides(program, positions)
     formulas = np.full(

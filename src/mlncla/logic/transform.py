@@ -8,11 +8,13 @@ and a CNF holding the empty clause ``((),)`` means *always false*.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from itertools import product
 from typing import TypeAlias
 
+from mlncla.errors import FormulaSizeError
 from mlncla.logic.formula import (
     And,
     Atom,
@@ -133,13 +135,25 @@ def has_quantifiers(formula: Formula) -> bool:
     raise TypeError(f"not a formula: {formula!r}")
 
 
+#: The most atoms a formula may have once its quantifiers are expanded (EXIST y,z,w over
+#: 1,000 constants would be 10^9 atoms): refused before the expansion is built.
+EXPANDED_MAX_ATOMS = 1_000_000
+
+
 def expand_quantifiers(
-    formula: Formula, domain_of: Callable[[str], Sequence[str]] | Mapping[str, Sequence[str]]
+    formula: Formula,
+    domain_of: Callable[[str], Sequence[str]] | Mapping[str, Sequence[str]],
+    max_atoms: int = EXPANDED_MAX_ATOMS,
 ) -> Formula:
     """Replace ``EXIST``/``FORALL`` by the disjunction/conjunction over the variables' domains.
 
     ``domain_of`` maps a bound variable's name to its constants. An empty domain gives the
     empty disjunction (false) or conjunction (true), as first-order semantics requires.
+
+    Raises
+    ------
+    FormulaSizeError
+        If the expansion would have more than ``max_atoms`` atoms.
     """
     lookup: Callable[[str], Sequence[str]]
     lookup = domain_of.__getitem__ if isinstance(domain_of, Mapping) else domain_of
@@ -147,6 +161,15 @@ def expand_quantifiers(
     def instances(names: tuple[str, ...], body: Formula) -> tuple[Formula, ...]:
         body = visit(body)
         pools = [lookup(name) for name in names]
+        atoms = _atom_count(body) * math.prod(len(pool) for pool in pools)
+        if atoms > max_atoms:
+            raise FormulaSizeError(
+                f"expanding its quantifiers ({', '.join(names)} over "
+                f"{' x '.join(str(len(p)) for p in pools)} constants) would give {atoms:,} "
+                f"atoms, more than the limit of {max_atoms:,}",
+                hint="quantify over fewer variables or smaller domains, or use free "
+                "variables (each grounding is then a formula of its own)",
+            )
         return tuple(
             substitute(body, {n: Constant(c) for n, c in zip(names, combo, strict=True)})
             for combo in product(*pools)
@@ -161,6 +184,21 @@ def expand_quantifiers(
         return map_children(node, visit)
 
     return visit(formula)
+
+
+def _atom_count(node: Formula) -> int:
+    match node:
+        case Atom() | Equals():
+            return 1
+    count = 0
+
+    def visit(child: Formula) -> Formula:
+        nonlocal count
+        count += _atom_count(child)
+        return child
+
+    map_children(node, visit)
+    return count
 
 
 def negation_normal_form(formula: Formula) -> Formula:
@@ -237,13 +275,22 @@ def _simplify_clause(literals: Sequence[Literal]) -> Clause | None:
     return tuple(seen.values())
 
 
-def to_cnf(formula: Formula) -> Cnf:
+#: The most clauses one formula's conjunctive normal form may have. Distributing a
+#: disjunction over conjunctions multiplies clause counts: ``S(x) => EXIST y (P(y) ^ Q(y))``
+#: over 24 constants is 2^24 clauses (gigabytes, minutes) -- refused before it is built.
+CNF_MAX_CLAUSES = 100_000
+
+
+def to_cnf(formula: Formula, max_clauses: int = CNF_MAX_CLAUSES) -> Cnf:
     """Conjunctive normal form of a quantifier-free formula.
 
     Raises
     ------
     ValueError
         If the formula still has quantifiers (expand them first).
+    FormulaSizeError
+        If the form would have more than ``max_clauses`` clauses (counted before any is
+        built, so that the refusal is immediate).
 
     >>> from mlncla.logic.formula import Atom, Implies, Variable
     >>> p, q = Atom("P", (Variable("x"),)), Atom("Q", (Variable("x"),))
@@ -263,11 +310,13 @@ def to_cnf(formula: Formula) -> Cnf:
                 out: list[list[Literal]] = []
                 for operand in operands:
                     out.extend(clauses(operand))
+                    _check_size(len(out), max_clauses)
                 return out
             case Or(operands):
                 acc: list[list[Literal]] = [[]]
                 for operand in operands:
                     part = clauses(operand)
+                    _check_size(len(acc) * len(part), max_clauses)
                     acc = [left + right for left in acc for right in part]
                     acc = [c for c in acc if _simplify_clause(c) is not None]
                 return acc
@@ -281,3 +330,15 @@ def to_cnf(formula: Formula) -> Cnf:
         key = tuple(sorted((_literal_key(lit) for lit in clause), key=repr))
         result.setdefault(key, clause)
     return tuple(result.values())
+
+
+def _check_size(count: int, max_clauses: int) -> None:
+    if count > max_clauses:
+        raise FormulaSizeError(
+            f"its conjunctive normal form would have more than {max_clauses:,} clauses "
+            f"(at least {count:,}): an EXIST (or a negated FORALL) under a disjunction, or a "
+            "disjunction of conjunctions, expands into one clause per combination",
+            hint="split the formula into smaller ones, or name the conjunction under the "
+            "EXIST with a predicate of its own defined by a hard formula "
+            "(H(y) <=> P(y) ^ Q(y).), so that the EXIST is over one atom",
+        )
