@@ -31,8 +31,14 @@ lint: $(VENV)/.installed
 typecheck: $(VENV)/.installed
 	$(BIN)/mypy
 
+# The suite runs on every core (pytest-xdist); the tests that bound wall-clock time run
+# afterwards on their own, so that the parallel run cannot slow them down.
+PYTEST_PARALLEL := -n auto --maxprocesses 4 -m "not timing"
+PYTEST_TIMING   := -m timing
+
 pytest: $(VENV)/.installed
-	$(BIN)/pytest
+	$(BIN)/pytest $(PYTEST_PARALLEL)
+	$(BIN)/pytest $(PYTEST_TIMING)
 
 pytest-py310: $(VENV)/.installed
 	@if [ -z "$(PYTHON310)" ]; then \
@@ -42,7 +48,8 @@ pytest-py310: $(VENV)/.installed
 		test -x $(VENV310)/bin/python || $(PYTHON310) -m venv $(VENV310); \
 		$(VENV310)/bin/python -m pip install --quiet --upgrade pip; \
 		$(VENV310)/bin/python -m pip install --quiet -e '.[test]'; \
-		$(VENV310)/bin/pytest -p no:cacheprovider; \
+		$(VENV310)/bin/pytest -p no:cacheprovider $(PYTEST_PARALLEL); \
+		$(VENV310)/bin/pytest -p no:cacheprovider $(PYTEST_TIMING); \
 	fi
 
 test: lint typecheck pytest pytest-py310

@@ -20,6 +20,9 @@ WIDE = (
     "S(t)\n"
     "1 R(a, b, c, d) => S(a)\n"
 )
+# the 1 s bounds hold on an otherwise idle machine
+pytestmark = pytest.mark.timing
+
 SMALL = "p = {A, B}\nS(p)\nC(p)\n1.5 !S(x) v C(x)\n"
 
 

@@ -185,6 +185,7 @@ def _timed(function):  # type: ignore[no-untyped-def]
     return result, time.perf_counter() - started
 
 
+@pytest.mark.timing
 def test_a_1000_atom_chain_is_solved_exactly_by_auto_within_a_second() -> None:
     n = 1000
     observed = (np.random.default_rng(0).random(n) < 0.2).astype(float)
@@ -259,6 +260,7 @@ def _grid(rows: int) -> tuple[MLN, Evidence, np.ndarray, np.ndarray]:
     return mln, evidence, observed, forbid
 
 
+@pytest.mark.timing
 def test_a_30_by_3_grid_is_solved_exactly_by_auto_within_a_second() -> None:
     mln, evidence, observed, forbid = _grid(30)
     result, seconds = _timed(lambda: infer(mln, evidence, query=["P"]))

@@ -78,6 +78,7 @@ def _running(pid: int) -> bool:
 
 
 @pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs /proc")
+@pytest.mark.timing  # a stop within 4 s: on an otherwise idle machine
 def test_sigterm_stops_a_server_computing_a_heavy_query(kb_file: Path) -> None:
     command = [sys.executable, "-m", "mlncla", "serve", str(kb_file), "--port", "0"]
     command += ["--log-level=critical", "--workers", "1", "--shutdown-timeout", "1"]

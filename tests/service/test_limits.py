@@ -28,6 +28,8 @@ from tests.store.steps import step_texts
 
 HEAVY = {"evidence": [f"HasSize(Crate{i}, D2)" for i in range(60)]}
 serving = contextmanager(_serve)
+# latency bounds: measured on an otherwise idle machine
+pytestmark = pytest.mark.timing
 WRONG_TYPED = b'{"evidence": [' + b",".join([b"1"] * (2 * 2**20 - 10)) + b"]}"  # 4 MiB
 
 
