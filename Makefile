@@ -1,6 +1,8 @@
 # make run   -- create .venv, install mlncla, run the main job on the bundled data
 # make test  -- create .venv, install mlncla with its test extras, run ruff, mypy and pytest,
-#              and pytest again on Python 3.10 (the oldest supported) when one is installed
+#              and pytest again on Python 3.10 (the oldest supported) when one is installed;
+#              the dashboard's browser tests need headless Chromium: installed from Debian's
+#              packages when run as root, skipped (saying so) otherwise
 PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
@@ -10,7 +12,7 @@ PYTHON310 ?= $(shell for p in python3.10 $(HOME)/.pyenv/versions/3.10*/bin/pytho
 VENV310 := .venv310
 DATA   := src/mlncla/datasets/zhu2014
 
-.PHONY: run test lint typecheck pytest pytest-py310 clean
+.PHONY: run test lint typecheck browser pytest pytest-py310 clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -31,7 +33,22 @@ lint: $(VENV)/.installed
 typecheck: $(VENV)/.installed
 	$(BIN)/mypy
 
-pytest: $(VENV)/.installed
+# Headless Chromium and its WebDriver for tests/service/dashboard/test_browser.py.
+browser:
+	@if command -v chromedriver >/dev/null 2>&1 && \
+		{ command -v chromium || command -v chromium-browser || command -v google-chrome; } >/dev/null 2>&1; then \
+		:; \
+	elif [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then \
+		echo "installing Debian's chromium and chromium-driver for the browser tests"; \
+		{ apt-get update -q && DEBIAN_FRONTEND=noninteractive apt-get install -y -q \
+			chromium chromium-driver; } >/dev/null \
+		|| echo "could not install chromium: the browser tests will be skipped"; \
+	else \
+		echo "no headless Chromium: the browser tests will be skipped" \
+			"(install the packages chromium and chromium-driver, or run make test as root)"; \
+	fi
+
+pytest: $(VENV)/.installed browser
 	$(BIN)/pytest
 
 pytest-py310: $(VENV)/.installed

@@ -32,6 +32,7 @@ from mlncla.errors import MlnclaError
 from mlncla.knowledge.report import kept_counts
 from mlncla.service.answers import Answers
 from mlncla.service.calls import Call
+from mlncla.service.dashboard import PAGES, Dashboard
 from mlncla.service.errors import error_body, status_of
 from mlncla.service.inputs import ServiceInputError, ServiceNotFoundError, evidence_text
 from mlncla.service.middleware import BodyLimit, Guard, RequestTooLargeError
@@ -140,7 +141,8 @@ def create_app(path: str | Path, options: ServiceOptions | None = None) -> FastA
             allow_methods=["GET", "POST"],
             allow_headers=["Authorization", "Content-Type"],
         )
-    app.add_middleware(Guard, token=options.token, allowed_hosts=options.allowed_hosts)
+    app.add_middleware(Guard, token=options.token, allowed_hosts=options.allowed_hosts, pages=PAGES)
+    Dashboard(kb, pool, options).mount(app)  # the HTML pages at / (not in the OpenAPI schema)
 
     @app.exception_handler(MlnclaError)
     async def mlncla_error(_: Request, error: MlnclaError) -> JSONResponse:

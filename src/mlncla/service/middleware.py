@@ -11,15 +11,17 @@ from __future__ import annotations
 
 import hmac
 from collections.abc import Awaitable, Callable, Iterable, MutableMapping
+from dataclasses import dataclass
+from http.cookies import CookieError, SimpleCookie
 from typing import Any
 
 from fastapi import HTTPException
-from starlette.responses import JSONResponse
+from starlette.responses import JSONResponse, RedirectResponse
 
 from mlncla.errors import MlnclaError
 from mlncla.service.errors import AuthenticationError, HostNotAllowedError, error_body
 
-__all__ = ["LOOPBACK_HOSTS", "BodyLimit", "Guard", "RequestTooLargeError", "host_name"]
+__all__ = ["LOOPBACK_HOSTS", "BodyLimit", "Guard", "Pages", "RequestTooLargeError", "host_name"]
 
 LOOPBACK_HOSTS = ("localhost", "127.0.0.1", "[::1]")
 
@@ -51,14 +53,40 @@ def host_name(value: str) -> str:
     return name.removesuffix(".")  # "localhost." is "localhost"
 
 
+@dataclass(frozen=True)
+class Pages:
+    """The paths of browser pages (the dashboard). A browser cannot add a header to a
+    link it follows, so on these paths the token may also come from the cookie
+    ``cookie`` (set by the login form, ``SameSite=Strict``: another site's page cannot
+    make the browser send it), and a request without it is sent to ``login``, which
+    needs no token. The API's paths take the header only."""
+
+    root: str
+    prefix: str
+    login: str
+    cookie: str
+
+    def __contains__(self, path: object) -> bool:
+        return path == self.root or (isinstance(path, str) and path.startswith(self.prefix))
+
+
 class Guard:
     """Refuse a request whose ``Host`` is not allowed (400), then, when the service has
-    a token, one without ``Authorization: Bearer <token>`` (401)."""
+    a token, one without ``Authorization: Bearer <token>`` (401), or on a page of
+    ``pages`` without the token's cookie either (a redirection to the login form)."""
 
-    def __init__(self, app: Any, *, token: str | None, allowed_hosts: Iterable[str]) -> None:
+    def __init__(
+        self,
+        app: Any,
+        *,
+        token: str | None,
+        allowed_hosts: Iterable[str],
+        pages: Pages | None = None,
+    ) -> None:
         self.app = app
         self.token = None if token is None else token.encode()
         self.hosts = frozenset(host_name(h) for h in (*LOOPBACK_HOSTS, *allowed_hosts))
+        self.pages = pages
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
         if scope["type"] == "lifespan":
@@ -68,9 +96,12 @@ class Guard:
             await send({"type": "websocket.close", "code": 1008})
             return
         headers = dict(scope["headers"])
-        refusal = self._host_refusal(headers.get(b"host")) or self._token_refusal(
-            headers.get(b"authorization")
-        )
+        refusal: JSONResponse | RedirectResponse | None = self._host_refusal(headers.get(b"host"))
+        path = str(scope.get("path", ""))
+        if refusal is None and self.pages is not None and path in self.pages:
+            refusal = self._page_refusal(path, headers)
+        elif refusal is None:
+            refusal = self._token_refusal(headers.get(b"authorization"))
         if refusal is None:
             await self.app(scope, receive, send)
         else:
@@ -87,6 +118,19 @@ class Guard:
             "web page could use them to reach the service (DNS rebinding)",
         )
         return JSONResponse(error_body(error), status_code=400)
+
+    def _page_refusal(
+        self, path: str, headers: dict[bytes, bytes]
+    ) -> JSONResponse | RedirectResponse | None:
+        assert self.pages is not None
+        if self.token is None or path == self.pages.login:
+            return None
+        if self._token_refusal(headers.get(b"authorization")) is None:
+            return None
+        cookie = _cookie(headers.get(b"cookie"), self.pages.cookie)
+        if cookie is not None and hmac.compare_digest(cookie.encode(), self.token):
+            return None
+        return RedirectResponse(self.pages.login, status_code=303)
 
     def _token_refusal(self, header: bytes | None) -> JSONResponse | None:
         if self.token is None:
@@ -108,6 +152,23 @@ class Guard:
         return JSONResponse(
             error_body(error), status_code=401, headers={"WWW-Authenticate": challenge}
         )
+
+
+def _cookie(header: bytes | None, name: str) -> str | None:
+    """The value of cookie ``name`` in a ``Cookie`` header (``None``: absent, malformed).
+
+    >>> _cookie(b"a=1; mlncla_token=abc", "mlncla_token"), _cookie(None, "a")
+    ('abc', None)
+    """
+    if header is None:
+        return None
+    cookies: SimpleCookie = SimpleCookie()
+    try:
+        cookies.load(header.decode("latin-1"))
+    except CookieError:
+        return None
+    morsel = cookies.get(name)
+    return None if morsel is None else morsel.value
 
 
 class BodyLimit:

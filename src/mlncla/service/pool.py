@@ -28,7 +28,7 @@ from typing import Any, TypeVar
 from mlncla.errors import MlnclaError
 from mlncla.service import worker as worker_module
 from mlncla.service.errors import WorkerCrashedError
-from mlncla.service.worker import DecodeTask, LearnTask, QueryTask, Reply, Task
+from mlncla.service.worker import DecodeTask, LearnTask, QueryTask, ReadTask, Reply, Task
 from mlncla.store import StoreOptions
 
 __all__ = [
@@ -177,7 +177,7 @@ class _Idle:
             raise
 
 
-_PRIORITY: dict[type, int] = {DecodeTask: 0, LearnTask: 1, QueryTask: 2}
+_PRIORITY: dict[type, int] = {DecodeTask: 0, LearnTask: 1, QueryTask: 2, ReadTask: 2}
 
 
 class WorkerPool:

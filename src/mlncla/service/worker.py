@@ -13,6 +13,7 @@ from __future__ import annotations
 import logging
 import signal
 import traceback
+from collections.abc import Callable
 from dataclasses import dataclass
 from multiprocessing.connection import Connection
 from pathlib import Path
@@ -30,7 +31,7 @@ from mlncla.service.inputs import evidence_text, parse_evidence, parse_formulas
 from mlncla.service.schemas import LearnRequest, QueryRequest
 from mlncla.store import KnowledgeBase, StoreOptions
 
-__all__ = ["DecodeTask", "LearnTask", "QueryTask", "Reply", "Task", "run", "run_task"]
+__all__ = ["DecodeTask", "LearnTask", "QueryTask", "ReadTask", "Reply", "Task", "run", "run_task"]
 
 log = logging.getLogger(__name__)
 
@@ -57,7 +58,16 @@ class LearnTask:
     request: LearnRequest
 
 
-Task = DecodeTask | QueryTask | LearnTask
+@dataclass(frozen=True)
+class ReadTask:
+    """A read of the knowledge base too long for the event loop (the dashboard's pages):
+    ``function(kb, *arguments)``, a module-level function (pickled by name)."""
+
+    function: Callable[..., Any]
+    arguments: tuple[Any, ...] = ()
+
+
+Task = DecodeTask | QueryTask | LearnTask | ReadTask
 
 _LEARNERS = 2  # steps whose learner (and query model) a worker keeps
 
@@ -87,6 +97,8 @@ def run_task(state: _State, task: Task) -> Reply:
                 return ("ok", compute_query(state.learner(step), step, request, grounding))
             case LearnTask(request):
                 return ("ok", _learn(state.kb, request))
+            case ReadTask(function, arguments):
+                return ("ok", function(state.kb, *arguments))
         raise TypeError(f"unknown task {task!r}")
     except MlnclaError as error:
         return ("error", status_of(error), error_body(error))
