@@ -3,6 +3,8 @@
 #              and pytest again on Python 3.10 (the oldest supported) when one is installed;
 #              the dashboard's browser tests need headless Chromium: installed from Debian's
 #              packages when run as root, skipped (saying so) otherwise
+# make docs  -- the documentation site with the API reference from the docstrings (site/),
+#              mkdocs in strict mode: any warning fails the build
 PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
@@ -12,7 +14,7 @@ PYTHON310 ?= $(shell for p in python3.10 $(HOME)/.pyenv/versions/3.10*/bin/pytho
 VENV310 := .venv310
 DATA   := src/mlncla/datasets/zhu2014
 
-.PHONY: run test lint typecheck browser pytest pytest-py310 clean
+.PHONY: run test lint typecheck browser pytest pytest-py310 docs clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -64,5 +66,12 @@ pytest-py310: $(VENV)/.installed
 
 test: lint typecheck pytest pytest-py310
 
+$(VENV)/.docs-installed: $(VENV)/.installed pyproject.toml
+	$(BIN)/python -m pip install --quiet -e '.[docs]'
+	touch $@
+
+docs: $(VENV)/.docs-installed
+	$(BIN)/mkdocs build --strict
+
 clean:
-	rm -rf $(VENV) $(VENV310) build dist .pytest_cache .mypy_cache .ruff_cache .hypothesis
+	rm -rf $(VENV) $(VENV310) build dist site .pytest_cache .mypy_cache .ruff_cache .hypothesis

@@ -232,3 +232,12 @@ def test_there_are_examples() -> None:
     assert any(b.page.name == "README.md" for b in ALL)
     assert {b.kind for b in ALL} == {"console", "pycon", "serve"}
     assert all(b.expected for b in ALL if b.kind == "serve")
+
+
+def test_readme_is_short() -> None:
+    """The README says what mlncla is and how to run it; the rest is in docs/."""
+    lines = (ROOT / "README.md").read_text().splitlines()
+    assert len(lines) <= 200
+    start = "\n".join(lines[:20])
+    assert "make run" in start
+    assert "make test" in start

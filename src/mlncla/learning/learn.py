@@ -146,6 +146,10 @@ def learn_weights(
 ) -> LearningResult:
     """Learn the weights of ``mln`` from fully observed training databases.
 
+    A predicate with no atom at all in the training databases is *open* (unknown), as in
+    Alchemy, not all false: the formulas that mention it are not learned (they keep their
+    input weights, the MAP of a prior without data) and take no part in the objective.
+
     Parameters
     ----------
     query
@@ -163,10 +167,6 @@ def learn_weights(
         not learned are ignored) instead of the independent N(mean, stdev^2).
     progress
         Called as ``progress(iteration, objective)``.
-
-    A predicate with no atom at all in the training databases is *open* (unknown), as in
-    Alchemy, not all false: the formulas that mention it are not learned (they keep their
-    input weights, the MAP of a prior without data) and take no part in the objective.
 
     Raises
     ------

@@ -50,6 +50,8 @@ def database_from_atoms(atoms: Iterable[str], *, source: str = "<atoms>") -> Dat
 def database_from_dict(values: Mapping[str, bool | None], *, source: str = "<dict>") -> Database:
     """A database from ``{atom: True | False | None}`` (None: unknown).
 
+    Examples
+    --------
     >>> db = database_from_dict({"Smokes(Anna)": True, "Smokes(Bob)": False})
     >>> [lit.truth.name for lit in db.literals]
     ['TRUE', 'FALSE']
