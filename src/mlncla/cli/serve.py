@@ -166,7 +166,11 @@ def _serve(args: argparse.Namespace) -> int:
         raise MlnclaError("--ssl-keyfile needs --ssl-certfile", hint="give both, or neither")
 
     def listening(url: str) -> None:
-        print(f"serving {args.kb} on {url} (API docs at {url}/docs)", file=sys.stderr, flush=True)
+        print(
+            f"serving {args.kb} on {url} (dashboard at {url}/, API docs at {url}/docs)",
+            file=sys.stderr,
+            flush=True,
+        )
 
     # Ctrl-C and SIGTERM are how a service is stopped: uvicorn shuts down gracefully (the
     # knowledge base is closed), then re-raises the signal, which ends here, not in a crash.

@@ -32,6 +32,7 @@ Model = TypeVar("Model", bound=BaseModel)
 T = TypeVar("T")
 
 _FLAGS = {"query": "--query-timeout", "learning step": "--step-timeout", "undo": "--step-timeout"}
+_READS = ("query", "dashboard page")  # within --query-timeout; they store nothing
 
 
 class Call:
@@ -44,7 +45,7 @@ class Call:
         self.pool = pool
         self.options = options
         self.started = time.monotonic()
-        self.limit = options.step_timeout if kind != "query" else options.query_timeout
+        self.limit = options.query_timeout if kind in _READS else options.step_timeout
         self.gone = asyncio.Event()
         self._watcher: asyncio.Future[None] | None = None
 
@@ -136,7 +137,7 @@ class Call:
             lock.release()
 
     def _expired(self) -> TimeLimitError:
-        stored = "; nothing was stored" if self.kind != "query" else ""
+        stored = "; nothing was stored" if self.kind not in _READS else ""
         hint = (
             f'ask for more time with "timeout": SECONDS in the request (at most '
             f"{self.options.max_timeout:g} s here), or start the server with a larger "

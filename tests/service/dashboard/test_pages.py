@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import re
 from html import unescape
+from pathlib import Path
 
 import httpx
 import pytest
 
-from mlncla.service import ServerThread
+from mlncla.service import ServerThread, ServiceOptions
 from tests.service.dashboard.conftest import STEPS, TOKEN
 
 EVIDENCE = "IsA(Cup, Container)\nHasSize(Cup, D1)\nHasWeight(Cup, W1)"
@@ -159,3 +160,15 @@ def test_errors_are_pages(server: ServerThread) -> None:
     assert missing.status_code == 404
     assert missing.headers["content-type"].startswith("text/html")
     assert "no step 99 in" in missing.text
+
+
+def test_a_page_past_its_time_limit(eight_steps: Path) -> None:
+    options = ServiceOptions(workers=1, query_timeout=0.05)
+    with ServerThread(eight_steps, options=options) as slow:
+        page = _get(slow, "/dashboard/trajectory", params={"formula": "IsA(o, Animal)"})
+        health = _get(slow, "/health")  # the worker was replaced: the server goes on
+    assert page.status_code == 504
+    assert page.headers["content-type"].startswith("text/html")
+    assert "the dashboard page did not finish within its time limit of 0.05 s" in page.text
+    assert "--query-timeout" in page.text
+    assert health.status_code == 200

@@ -122,7 +122,7 @@ class Dashboard:
         return HTMLResponse(html, status_code=status)
 
     async def _read(self, http: Request, function: Callable[..., Any], *arguments: Any) -> Any:
-        async with Call(http, "page", self.pool, self.options) as call:
+        async with Call(http, "dashboard page", self.pool, self.options) as call:
             return await call.run(ReadTask(function, arguments))
 
     # -- pages ---------------------------------------------------------------------------
