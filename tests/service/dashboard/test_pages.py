@@ -67,6 +67,7 @@ def test_trajectory(server: ServerThread) -> None:
     page = _get(server, "/dashboard/trajectory", params={"formula": formula}).text
     assert "<svg" in page
     assert page.count("<polyline") == 1  # no gap: the formula exists at every step
+    assert "undo to 5" in page  # the undo step is marked
     assert unescape(page).count(formula) >= 2  # legend and the form
 
 

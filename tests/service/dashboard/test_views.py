@@ -41,9 +41,11 @@ def test_formula_rows_are_the_knowledge(eight_steps: Path) -> None:
 def test_trajectories_follow_the_reports(eight_steps: Path) -> None:
     formula = "IsA(o, Animal) => HasAffordance(o, Grasp)"
     with KnowledgeBase.open(eight_steps) as kb:
-        last, series = views.trajectories(kb, [formula, "Nope(x)"])
+        found = views.trajectories(kb, [formula, "Nope(x)"])
         history = kb.history()
-    assert last == STEPS - 1
+    series = found.series
+    assert found.last == STEPS - 1
+    assert found.undos == {7: 5}
     expected: list[float | None] = [0.0]  # the model's weight
     for entry in history[1:]:
         if entry.kind == "undo":

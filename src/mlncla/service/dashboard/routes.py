@@ -190,17 +190,18 @@ class Dashboard:
         typed = [line.strip() for line in formulas.splitlines() if line.strip()]
         chosen = [*(formula or ()), *typed]
         chosen = list(dict.fromkeys(chosen))
-        last, values = 0, {}
+        found = views.Trajectories(0, {}, {})
         if chosen:
-            last, values = await self._read(http, views.trajectories, chosen)
-        series = [Series(label, tuple(v)) for label, v in values.items()]
+            found = await self._read(http, views.trajectories, chosen)
+        series = [Series(label, tuple(v)) for label, v in found.series.items()]
+        marks = {step: f"undo to {to}" for step, to in found.undos.items()}
         return self._page(
             "trajectory.html",
             "/dashboard/trajectory",
             "Weights over the steps",
             series=series,
-            last=last,
-            svg=line_plot(series) if series else "",
+            last=found.last,
+            svg=line_plot(series, marks=marks) if series else "",
             colours=[PALETTE[k % len(PALETTE)] for k in range(len(series))],
             typed="\n".join(chosen),
         )

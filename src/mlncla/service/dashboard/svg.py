@@ -4,7 +4,7 @@ in the page): a line plot of weights over steps and a bar chart of marginals."""
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from html import escape
 
@@ -40,12 +40,19 @@ def _ticks(low: float, high: float, count: int = 5) -> list[float]:
     return [k * step for k in range(first, last + 1)]
 
 
-def line_plot(series: Sequence[Series], *, x_label: str = "step", y_label: str = "weight") -> str:
-    """An SVG line plot of ``series`` (x: the index of a value, one per step).
+def line_plot(
+    series: Sequence[Series],
+    *,
+    marks: Mapping[int, str] | None = None,
+    x_label: str = "step",
+    y_label: str = "weight",
+) -> str:
+    """An SVG line plot of ``series`` (x: the index of a value, one per step), with a
+    dashed vertical line and a label at each step of ``marks`` (the undo steps).
 
-    >>> svg = line_plot([Series("a", (0.0, 1.0, None, 2.0))])
-    >>> svg.count("<polyline"), 'data-label="a"' in svg
-    (2, True)
+    >>> svg = line_plot([Series("a", (0.0, 1.0, None, 2.0))], marks={3: "undo to 1"})
+    >>> svg.count("<polyline"), 'data-label="a"' in svg, svg.count('class="mark"')
+    (2, True, 1)
     """
     width, height = 720, 360
     left, right, top, bottom = 64, 16, 16, 48
@@ -85,6 +92,13 @@ def line_plot(series: Sequence[Series], *, x_label: str = "step", y_label: str =
         f'<text x="14" y="{top + plot_h / 2}" text-anchor="middle" font-size="12" '
         f'transform="rotate(-90 14 {top + plot_h / 2})">{escape(y_label)}</text>'
     )
+    for step, label in sorted((marks or {}).items()):
+        parts.append(
+            f'<g class="mark"><line x1="{x(step):.1f}" x2="{x(step):.1f}" y1="{top}" '
+            f'y2="{top + plot_h}" stroke="#d55e00" stroke-dasharray="4 3"/>'
+            f'<text x="{x(step) - 4:.1f}" y="{top + 12}" text-anchor="end" font-size="11" '
+            f'fill="#d55e00">{escape(label)}</text></g>'
+        )
     for k, line in enumerate(series):
         colour = PALETTE[k % len(PALETTE)]
         # A gap where the formula did not exist (or is hard): the line is broken there.

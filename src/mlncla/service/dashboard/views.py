@@ -22,6 +22,7 @@ __all__ = [
     "FormulaPage",
     "FormulaRow",
     "TimelineEntry",
+    "Trajectories",
     "formula_page",
     "formula_rows",
     "knowledge_summary",
@@ -217,11 +218,18 @@ def _changed(report: dict[str, Any]) -> tuple[str, ...]:
     return tuple(lines)
 
 
-def trajectories(
-    kb: KnowledgeBase, formulas: Sequence[str]
-) -> tuple[int, dict[str, list[float | None]]]:
-    """``(last step, {formula: weight after each step})``, ``None`` where the formula did
-    not exist (yet, or any more)."""
+@dataclass(frozen=True)
+class Trajectories:
+    """The weights of chosen formulas after every step 0 to ``last``."""
+
+    last: int
+    series: dict[str, list[float | None]]  # None where the formula did not exist
+    undos: dict[int, int]  # undo step -> the step it restored
+
+
+def trajectories(kb: KnowledgeBase, formulas: Sequence[str]) -> Trajectories:
+    """The weight of each of ``formulas`` after every step, ``None`` where the formula
+    did not exist (yet, or any more), and the undo steps."""
     last = kb.step
     wanted = set(formulas)
     series: dict[str, list[float | None]] = {f: [] for f in formulas}
@@ -230,7 +238,8 @@ def trajectories(
         weights = {r.formula: r.weight for r in rows if r.formula in wanted}
         for formula, values in series.items():
             values.append(weights.get(formula))
-    return last, series
+    undos = {e.number: e.report["to"] for e in kb.history() if e.kind == "undo"}
+    return Trajectories(last, series, undos)
 
 
 @dataclass(frozen=True)
