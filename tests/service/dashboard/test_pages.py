@@ -133,6 +133,8 @@ def test_token_by_header(guarded: ServerThread) -> None:
     assert page.status_code == 200
     wrong = _get(guarded, "/", cookies={"mlncla_token": "x" * 40})
     assert wrong.status_code == 303
+    malformed = _get(guarded, "/", headers={"Cookie": 'mlncla_token="unterminated; a=\x7f'})
+    assert malformed.status_code == 303
 
 
 def test_host_rule(guarded: ServerThread) -> None:
