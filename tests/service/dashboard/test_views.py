@@ -5,9 +5,11 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+from mlncla.knowledge import LearnerConfig
 from mlncla.service.dashboard import views
 from mlncla.service.dashboard.svg import Series, line_plot
 from mlncla.store import KnowledgeBase
+from mlncla.syntax import parse_database, parse_mln
 from tests.service.dashboard.conftest import STEPS
 
 
@@ -38,23 +40,44 @@ def test_formula_rows_are_the_knowledge(eight_steps: Path) -> None:
         assert by_text[formula] == (weight, count)
 
 
-def test_trajectories_follow_the_reports(eight_steps: Path) -> None:
-    formula = "IsA(o, Animal) => HasAffordance(o, Grasp)"
+def test_trajectories_are_every_steps_weights(eight_steps: Path) -> None:
     with KnowledgeBase.open(eight_steps) as kb:
-        found = views.trajectories(kb, [formula, "Nope(x)"])
-        history = kb.history()
-    series = found.series
+        rows = views.formula_rows(kb.knowledge())
+        units = [r.formula for r in rows if "[unit of category" in r.formula]
+        chosen = [rows[0].formula, rows[-1].formula, *units, "Nope(x)"]
+        found = views.trajectories(kb, chosen)
+        naive = views.naive_trajectories(kb, chosen)
+    assert found == naive
     assert found.last == STEPS - 1
     assert found.undos == {7: 5}
-    expected: list[float | None] = [0.0]  # the model's weight
-    for entry in history[1:]:
-        if entry.kind == "undo":
-            expected.append(expected[entry.report["to"]])
-        else:
-            (row,) = [f for f in entry.report["formulas"] if f["formula"] == formula]
-            expected.append(row["weight_after"])
-    assert series[formula] == expected
-    assert series["Nope(x)"] == [None] * STEPS
+    assert found.series["Nope(x)"] == [None] * STEPS
+    formula = chosen[0]
+    assert found.series[formula][7] == found.series[formula][5]  # the undo to step 5
+    assert len(set(found.series[formula])) > 2  # it moved
+
+
+def test_trajectories_of_new_formulas_and_units(tmp_path: Path) -> None:
+    """A step with a new predicate and rule: the rule exists from that step on, and the
+    category it founds has its unit clause."""
+    mln = parse_mln("Shape(object, shape)\nAff(object, action)\nShape(o, +s) => Aff(o, +a)")
+    config = LearnerConfig(query=("Aff",), unit_clauses=True)
+    with KnowledgeBase.create(tmp_path / "k.kb", mln, config) as kb:
+        kb.learn(databases=[parse_database("Shape(Ball, Round)\nAff(Ball, Throw)")])
+        rule = "Colour(object, colour)\nColour(o, +c) => Aff(o, +a)"
+        kb.learn(
+            parse_mln(rule, signature=kb.knowledge().signature),
+            [parse_database("Shape(Cup, Round)\nColour(Cup, Red)\nAff(Cup, Throw)")],
+        )
+        kb.learn(databases=[parse_database("Shape(Box, Square)\nAff(Box, Push)")])
+        rows = [r.formula for r in views.formula_rows(kb.knowledge())]
+        found = views.trajectories(kb, rows)
+        naive = views.naive_trajectories(kb, rows)
+    assert found == naive
+    assert any("[unit of category" in r for r in rows)
+    colour = "Colour(o, Red) => Aff(o, Throw)"
+    assert colour in rows
+    assert found.series[colour][:2] == [None, None]
+    assert None not in found.series[colour][2:]
 
 
 def test_line_plot_breaks_at_missing_values() -> None:

@@ -26,6 +26,7 @@ __all__ = [
     "formula_page",
     "formula_rows",
     "knowledge_summary",
+    "naive_trajectories",
     "sort_rows",
     "timeline",
     "trajectories",
@@ -229,10 +230,49 @@ class Trajectories:
 
 def trajectories(kb: KnowledgeBase, formulas: Sequence[str]) -> Trajectories:
     """The weight of each of ``formulas`` after every step, ``None`` where the formula
-    did not exist (yet, or any more), and the undo steps."""
-    last = kb.step
+    did not exist (yet, or any more), and the undo steps.
+
+    Read from the steps' reports, not by rebuilding every step's knowledge (0.3 s a
+    step): a learning step's report lists every formula of every category it changed,
+    with its weight after the step; an undo restores the weights of an earlier step.
+    Only step 0 (and a step of another kind) is read as knowledge.
+    """
+    wanted = set(formulas)
+
+    def weights_of(step: int) -> dict[str, float]:
+        _, rows = knowledge_formulas(kb, step)
+        return {r.formula: r.weight for r in rows if r.formula in wanted}
+
+    states = [weights_of(0)]
+    undos: dict[int, int] = {}
+    for entry in kb.history(1):
+        if entry.kind == "undo":
+            undos[entry.number] = entry.report["to"]
+            states.append(states[entry.report["to"]])
+        elif entry.kind == "learn":
+            current = dict(states[-1])
+            for row in entry.report["formulas"]:
+                for name in _row_names(row):
+                    if name in wanted:
+                        current[name] = row["weight_after"]
+            states.append(current)
+        else:
+            states.append(weights_of(entry.number))
+    series = {f: [state.get(f) for state in states] for f in formulas}
+    return Trajectories(len(states) - 1, series, undos)
+
+
+def _row_names(row: dict[str, Any]) -> tuple[str, ...]:
+    """The names :func:`formula_rows` may give the formula of a report's row."""
+    text = row["formula"]
+    return (text, f"{text}  [unit of category {row['category']}]")
+
+
+def naive_trajectories(kb: KnowledgeBase, formulas: Sequence[str]) -> Trajectories:
+    """:func:`trajectories` from every step's knowledge (its test oracle)."""
     wanted = set(formulas)
     series: dict[str, list[float | None]] = {f: [] for f in formulas}
+    last = kb.step
     for number in range(last + 1):
         _, rows = knowledge_formulas(kb, number)
         weights = {r.formula: r.weight for r in rows if r.formula in wanted}
