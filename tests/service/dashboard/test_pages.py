@@ -175,3 +175,12 @@ def test_a_page_past_its_time_limit(eight_steps: Path) -> None:
     assert "the dashboard page did not finish within its time limit of 0.05 s" in page.text
     assert "--query-timeout" in page.text
     assert health.status_code == 200
+
+
+def test_formulas_of_step_zero(server: ServerThread) -> None:
+    page = _get(server, "/dashboard/formulas", params={"step": 0, "text": "Grasp"}).text
+    assert "step 0: " in page
+    assert all(weight == 0.0 for _, weight in _rows(page))  # the model's weights
+    link = re.search(r'href="([^"]*)" id="sort-weight"', page)
+    assert link
+    assert "step=0" in unescape(link.group(1))  # sorting stays on step 0

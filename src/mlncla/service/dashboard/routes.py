@@ -60,7 +60,9 @@ class _FormulaQuery:
 
     def link(self, **changes: Any) -> str:
         values = {**asdict(self), **changes}
-        shown = {k: v for k, v in values.items() if v not in (None, "", 0) or k == "sort"}
+        shown = {
+            k: v for k, v in values.items() if v is not None and v != "" and (k, v) != ("offset", 0)
+        }
         return "/dashboard/formulas?" + urlencode(shown)
 
 
