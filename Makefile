@@ -14,7 +14,7 @@ PYTHON310 ?= $(shell for p in python3.10 $(HOME)/.pyenv/versions/3.10*/bin/pytho
 VENV310 := .venv310
 DATA   := src/mlncla/datasets/zhu2014
 
-.PHONY: browser docs run test lint typecheck browser pytest pytest-py310 docs clean
+.PHONY: run test lint typecheck browser pytest pytest-py310 docs clean
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
