@@ -134,7 +134,7 @@ def main() -> None:
             learners[seen] = CumulativeLearner.from_mln(data.mln, config)
             learners[seen].learn(evidence=first[seen])
             kbs[seen] = KnowledgeBase.create(Path(folder) / f"kb{seen}.sqlite", data.mln, config)
-            kbs[seen].learn(databases=[first[seen]])
+            kbs[seen].learn(evidence=[first[seen]])
         memory: dict[int, list[float]] = {s: [] for s in SEEN}
         stored: dict[int, list[float]] = {s: [] for s in SEEN}
         grown: dict[int, list[int]] = {s: [] for s in SEEN}
@@ -146,7 +146,7 @@ def main() -> None:
                 path = kbs[seen].path
                 size = path.stat().st_size + Path(f"{path}-wal").stat().st_size
                 started = time.perf_counter()
-                kbs[seen].learn(databases=[step])
+                kbs[seen].learn(evidence=[step])
                 stored[seen].append(time.perf_counter() - started)
                 grown[seen].append(path.stat().st_size + Path(f"{path}-wal").stat().st_size - size)
             if k == 0:  # warm-up
@@ -160,7 +160,7 @@ def main() -> None:
         print(f"bringing a knowledge base to {MANY:,} steps ...")
         many = KnowledgeBase.create(Path(folder) / "many.sqlite", data.mln, config)
         for k in range(MANY - 1):
-            many.learn(databases=[_renamed(data.synthetic(5, seed=10_000 + k), f"M{k}_")])
+            many.learn(evidence=[_renamed(data.synthetic(5, seed=10_000 + k), f"M{k}_")])
         many.close()
         opens[MANY] = _open_costs(many.path)
     rows = []

@@ -62,7 +62,7 @@ def main() -> None:
             with KnowledgeBase.create(path, mln, config) as kb:
                 for batch in batches:
                     start = time.perf_counter()
-                    kb.learn(databases=[batch])
+                    kb.learn(evidence=[batch])
                     stored.append(time.perf_counter() - start)
             # the write-ahead log is folded into the file when the last connection closes
             kb_bytes = path.stat().st_size

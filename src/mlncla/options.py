@@ -45,6 +45,8 @@ __all__ = [
     "Real",
     "Rule",
     "resolve",
+    "rules_of",
+    "sequence",
     "validate",
 ]
 
@@ -181,6 +183,8 @@ class Each(Rule):
         return f"{many} of: {self.item.describe()}"
 
     def hint(self, value: Any) -> str | None:
+        if isinstance(value, str):
+            return f"a string is not a sequence: write ({value!r},)"
         if isinstance(value, tuple | list):
             for v in value:
                 if not self.item.allows(v):
@@ -209,6 +213,73 @@ class Flag(Rule):
         return "True or False"
 
 
+def sequence(
+    value: Any, name: str, *, of: str = "names", hint: str | None = None
+) -> tuple[Any, ...]:
+    """``value`` as a tuple, where a sequence is expected: a bare ``str`` is refused at
+    once (iterated, it would be split into one-character "names").
+
+    Every entry point that takes a sequence of names, atoms or databases checks it
+    here, so a bare string always reads the same way.
+
+    Parameters
+    ----------
+    value
+        A list, tuple or other iterable.
+    name
+        How the caller spells the argument (``"LearnerConfig.query"``, ``"query"``).
+    of
+        What the items are (for the message).
+    hint
+        The fix to suggest for a string (default: ``name=[value]``).
+
+    Raises
+    ------
+    OptionError
+        ``value`` is a string (or bytes), or not iterable.
+
+    Examples
+    --------
+    >>> sequence(["Smokes", "Cancer"], "query")
+    ('Smokes', 'Cancer')
+    >>> sequence("Cancer", "query", of="predicate names")
+    Traceback (most recent call last):
+    ...
+    mlncla.options.OptionError: query must be a sequence of predicate names, got the string 'Cancer'
+    hint: write query=['Cancer'] (a string is not split into names)
+    """
+    if isinstance(value, str | bytes):
+        raise OptionError(
+            f"{name} must be a sequence of {of}, got the string {value!r}",
+            hint=hint
+            or f"write {name.rsplit('.', 1)[-1]}=[{value!r}] (a string is not split into names)",
+        )
+    try:
+        return tuple(value)
+    except TypeError:
+        raise OptionError(
+            f"{name} must be a sequence of {of}, got {type(value).__name__} {value!r}",
+            hint=f"write {name.rsplit('.', 1)[-1]}=[...]",
+        ) from None
+
+
+# The rules each options class validates with, recorded on first use so that the CLI
+# can read choices (``OneOf.values``) from the one place they are defined.
+_RULES: dict[type, dict[str, Rule]] = {}
+
+
+def rules_of(kind: type) -> dict[str, Rule]:
+    """The rules ``kind`` (an options class) validates its fields with.
+
+    >>> from mlncla.learning.options import LearningOptions
+    >>> rules_of(LearningOptions)["method"].describe()
+    "one of 'generative', 'discriminative'"
+    """
+    if kind not in _RULES:
+        kind()  # its __post_init__ calls validate, which records them
+    return dict(_RULES.get(kind, {}))
+
+
 def validate(options: object, **rules: Rule) -> None:
     """Check each named field of ``options`` against its rule.
 
@@ -218,6 +289,7 @@ def validate(options: object, **rules: Rule) -> None:
         ``<Owner>.<name> must be <allowed>, got <value>`` for the first field that fails.
     """
     owner = type(options).__name__
+    _RULES.setdefault(type(options), {}).update(rules)
     for name, rule in rules.items():
         value = getattr(options, name)
         if not rule.allows(value):

@@ -34,7 +34,7 @@ def sound_kb(tmp_path_factory: pytest.TempPathFactory) -> Path:
     path = tmp_path_factory.mktemp("sound") / "robot.kb"
     with KnowledgeBase.create(path, load_mln(zhu2014 / "affordance.mln"), CONFIG) as kb:
         for name, text in step_texts(zhu2014, 1, 3)[0].items():
-            kb.learn(databases=[parse_database(text)], inputs={name: text})
+            kb.learn(evidence=[parse_database(text)], inputs={name: text})
     assert not Path(f"{path}-wal").exists()  # closed cleanly: one file holds it all
     return path
 

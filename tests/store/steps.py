@@ -66,7 +66,7 @@ def _main(kb_path: str, steps_path: str, go: str) -> None:
         while not Path(go).exists() and time.monotonic() < deadline:
             time.sleep(0.005)
         for name, text in plan.items():
-            kb.learn(databases=[parse_database(text, path=name)], inputs={name: text})
+            kb.learn(evidence=[parse_database(text, path=name)], inputs={name: text})
 
 
 if __name__ == "__main__":

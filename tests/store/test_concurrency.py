@@ -80,7 +80,7 @@ def test_threads_on_one_knowledge_base_keep_every_step(empty_kb: Path, zhu2014: 
             try:
                 barrier.wait()
                 for name, text in plan.items():
-                    kb.learn(databases=[parse_database(text, path=name)], inputs={name: text})
+                    kb.learn(evidence=[parse_database(text, path=name)], inputs={name: text})
             except BaseException as error:  # reported by the main thread
                 errors.append(error)
 
@@ -96,7 +96,7 @@ def test_threads_on_one_knowledge_base_keep_every_step(empty_kb: Path, zhu2014: 
 def test_threads_on_one_cumulative_learner_lose_no_step(
     zhu2014: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    from mlncla.knowledge import learner as learner_module
+    from mlncla.knowledge import cumulative as learner_module
 
     plans = step_texts(zhu2014, WRITERS, STEPS)
     model = load_mln(zhu2014 / "affordance.mln")
@@ -157,8 +157,8 @@ def test_an_overtaken_step_is_recomputed_on_the_new_last_step(
     ((name, text),) = plan.items()
     _overtake(monkeypatch, empty_kb, times=2)
     with KnowledgeBase.open(empty_kb, options=StoreOptions(retries=3)) as kb:
-        report = kb.learn(databases=[parse_database(text)], inputs={name: text})
-        assert (report["step"], report["base"]) == (3, 2)
+        report = kb.learn(evidence=[parse_database(text)], inputs={name: text})
+        assert (report.step, report.base) == (3, 2)
         assert [(e.kind, e.base) for e in kb.history()] == [
             ("init", None),
             ("undo", 0),
@@ -179,7 +179,7 @@ def test_an_overtaken_step_fails_without_retries_and_writes_nothing(
             StepConflictError,
             match=r"computed on step 0, but step 1 is now the last one .*nothing was written",
         ):
-            kb.learn(databases=[parse_database(text)])
+            kb.learn(evidence=[parse_database(text)])
         assert [e.kind for e in kb.history()] == ["init", "undo"]
 
 
@@ -189,8 +189,8 @@ def test_a_pinned_base_is_never_recomputed(empty_kb: Path, zhu2014: Path) -> Non
     with KnowledgeBase.open(empty_kb) as kb:
         kb.undo(0)
         with pytest.raises(StepConflictError, match="computed on step 0, but step 1"):
-            kb.learn(databases=[parse_database(text)], base=0)
+            kb.learn(evidence=[parse_database(text)], base=0)
         with pytest.raises(StepConflictError, match="computed on step 0, but step 1"):
             kb.undo(0, base=0)
-        assert kb.learn(databases=[parse_database(text)], base=1)["step"] == 2
+        assert kb.learn(evidence=[parse_database(text)], base=1).step == 2
         assert kb.step == 2

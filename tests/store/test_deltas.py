@@ -66,7 +66,7 @@ def test_a_knowledge_base_reads_back_every_step_from_deltas_and_snapshots(
     options = StoreOptions(snapshot_interval=3)
     with KnowledgeBase.create(path, mln, CONFIG, options=options) as kb:
         for batch in batches(zhu2014)[:5]:
-            kb.learn(databases=[batch])
+            kb.learn(evidence=[batch])
             learner.learn(evidence=batch)
             expected.append(learner.knowledge)
         kb.undo(2)

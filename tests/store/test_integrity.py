@@ -33,7 +33,7 @@ def kb_path(tmp_path: Path, zhu2014: Path) -> Path:
     mln = load_mln(zhu2014 / "affordance.mln")
     with KnowledgeBase.create(path, mln, CONFIG, options=options) as kb:
         for text in step_texts(zhu2014, 1, 3, size=1)[0].values():
-            kb.learn(databases=[parse_database(text)])
+            kb.learn(evidence=[parse_database(text)])
     return path
 
 
@@ -171,7 +171,7 @@ def test_a_truncated_file_with_its_wal_beside_is_damage_not_a_traceback(
     path = tmp_path / "robot.kb"
     KnowledgeBase.create(path, load_mln(zhu2014 / "affordance.mln"), CONFIG).close()
     kb = KnowledgeBase.open(path)
-    kb.learn(databases=[parse_database(next(iter(step_texts(zhu2014, 1, 1)[0].values())))])
+    kb.learn(evidence=[parse_database(next(iter(step_texts(zhu2014, 1, 1)[0].values())))])
     copy = tmp_path / "copy.kb"
     for suffix in ("", "-wal"):  # the files as a kill would leave them
         shutil.copy(f"{path}{suffix}", f"{copy}{suffix}")

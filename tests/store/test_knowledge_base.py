@@ -28,7 +28,7 @@ CONFIG = LearnerConfig(strategy="balanced", query=("HasAffordance",))
 def kb_path(tmp_path: Path, zhu2014: Path) -> Path:
     path = tmp_path / "robot.kb"
     with KnowledgeBase.create(path, load_mln(zhu2014 / "affordance.mln"), CONFIG) as kb:
-        kb.learn(databases=[batches(zhu2014)[0]], inputs={"step1.db": "x"})
+        kb.learn(evidence=[batches(zhu2014)[0]], inputs={"step1.db": "x"})
     return path
 
 
@@ -51,7 +51,7 @@ def test_round_trip_is_exact(kb_path: Path) -> None:
 
 def test_history_undo_and_export(kb_path: Path, tmp_path: Path, zhu2014: Path) -> None:
     with KnowledgeBase.open(kb_path) as kb:
-        kb.learn(databases=[batches(zhu2014)[1]])
+        kb.learn(evidence=[batches(zhu2014)[1]])
         after_two = kb.knowledge()
         kb.undo(1)
         assert kb.step == 3
@@ -88,7 +88,7 @@ def test_bad_input_leaves_the_kb_byte_identical(
     step = tmp_path / "step.db"
     step.write_text("IsA(Cat, Animal)\nHasAffordance(Cat, Grasp)\n")
     with KnowledgeBase.open(kb_path) as kb, pytest.raises(RuntimeError, match="injected"):
-        kb.learn(databases=[load_database(step)])
+        kb.learn(evidence=[load_database(step)])
     assert _snapshot(kb_path, capsys) == before
 
 
@@ -102,7 +102,7 @@ def pause(number):
     time.sleep(30)
 
 with KnowledgeBase.open(sys.argv[1], hooks=StoreHooks(before_commit=pause)) as kb:
-    kb.learn(databases=[load_database(sys.argv[2])])
+    kb.learn(evidence=[load_database(sys.argv[2])])
 """
 
 
@@ -135,7 +135,7 @@ def test_the_before_commit_hook_sees_the_uncommitted_step(kb_path: Path, zhu2014
             seen.append((number, other.step))
 
     with KnowledgeBase.open(kb_path, hooks=StoreHooks(before_commit=look)) as kb:
-        kb.learn(databases=[batches(zhu2014)[1]])
+        kb.learn(evidence=[batches(zhu2014)[1]])
         assert kb.step == 2
     assert seen == [(2, 1)]
 
@@ -223,12 +223,12 @@ def test_a_learn_step_with_only_new_formulas(kb_path: Path, tmp_path: Path) -> N
     with KnowledgeBase.open(kb_path) as kb:
         mln = load_mln(new, signature=kb.knowledge().signature)
         report = kb.learn(mln)
-        assert report["mode"] == "none"
+        assert report.mode == "none"
         # index 5 went to formula 5's category, merged into 1 at creation: never reused
-        assert report["categories_created"] == [6]
-        assert report["unknown"]["predicates"] == ["HasColour"]
-        added = [r for r in report["formulas"] if r["kept"] == "added"]
-        assert len(added) == 15 and all(r["count_after"] == 0 for r in added)
+        assert report.categories_created == (6,)
+        assert report.unknown["predicates"] == ["HasColour"]
+        added = [r for r in report.formulas if r.kept == "added"]
+        assert len(added) == 15 and all(r.count_after == 0 for r in added)
         triplets = kb.knowledge().category(6).triplets
         assert set(triplets.values()) == {Triplet(0.0, 0.0)}
 

@@ -20,7 +20,7 @@ def test_precisions_survive_the_store_exactly(tmp_path: Path, zhu2014: Path) -> 
     path = tmp_path / "robot.kb"
     with KnowledgeBase.create(path, load_mln(zhu2014 / "affordance.mln"), LAPLACE) as kb:
         for db in batches(zhu2014)[:2]:
-            kb.learn(databases=[db])
+            kb.learn(evidence=[db])
         stored = kb.knowledge()
     with KnowledgeBase.open(path) as kb:
         assert kb.config == LAPLACE and kb.config.training_mode == "joint"

@@ -70,7 +70,7 @@ def test_a_failed_write_is_typed_and_changes_nothing(
     text = _step(zhu2014)
     with KnowledgeBase.open(kb_path, hooks=StoreHooks(on_connect=on_connect)) as kb:
         with pytest.raises(error) as raised:
-            kb.learn(databases=[parse_database(text)])
+            kb.learn(evidence=[parse_database(text)])
         assert str(raised.value).startswith(f"{kb_path}: cannot finish writing a learn step: ")
         assert message in raised.value.message
         assert raised.value.hint is not None
@@ -93,7 +93,7 @@ def test_a_locked_knowledge_base_times_out_with_a_typed_error(kb_path: Path, zhu
     try:
         with KnowledgeBase.open(kb_path, options=StoreOptions(timeout=0.05)) as kb:
             with pytest.raises(KnowledgeBaseBusyError, match="holds the knowledge base's write"):
-                kb.learn(databases=[parse_database(_step(zhu2014))])
+                kb.learn(evidence=[parse_database(_step(zhu2014))])
             assert kb.step == 0  # readers are not blocked by the writer
     finally:
         holder.execute("ROLLBACK")
@@ -116,7 +116,7 @@ def _drop_checksums(connection: sqlite3.Connection) -> None:
 
 def test_a_version_1_file_is_upgraded(kb_path: Path, zhu2014: Path) -> None:
     with KnowledgeBase.open(kb_path, options=_SNAPSHOTS) as kb:
-        kb.learn(databases=[parse_database(_step(zhu2014))])
+        kb.learn(evidence=[parse_database(_step(zhu2014))])
         expected = kb.knowledge()
     connection = sqlite3.connect(kb_path, isolation_level=None)
     _drop_checksums(connection)
@@ -158,7 +158,7 @@ def test_a_step_that_fails_before_its_commit_is_neither_stored_nor_cached(
 
     with KnowledgeBase.open(kb_path, hooks=StoreHooks(before_commit=fail)) as kb:
         with pytest.raises(KnowledgeBaseError, match="cannot finish writing a learn step"):
-            kb.learn(databases=[parse_database(_step(zhu2014))])
+            kb.learn(evidence=[parse_database(_step(zhu2014))])
         assert kb.step == 0
         with pytest.raises(KnowledgeBaseError, match="no step 1 in"):
             kb.knowledge(1)
@@ -169,7 +169,7 @@ def test_a_version_2_file_with_text_rows_is_read_and_upgraded(kb_path: Path, zhu
     import zlib
 
     with KnowledgeBase.open(kb_path, options=_SNAPSHOTS) as kb:
-        kb.learn(databases=[parse_database(_step(zhu2014))])
+        kb.learn(evidence=[parse_database(_step(zhu2014))])
         expected, history = kb.knowledge(), kb.history()
     connection = sqlite3.connect(kb_path, isolation_level=None)
     _drop_checksums(connection)

@@ -179,7 +179,7 @@ def run(args: argparse.Namespace) -> int:
             strict=args.strict,
             progress=progress,
         )
-    explanations = [explain(result, atom.replace(" ", "")) for atom in args.explain]
+    explanations = [explain(result, atom) for atom in args.explain]
     if args.format == "json":
         d = result.diagnostics
         payload: dict[str, Any] = {

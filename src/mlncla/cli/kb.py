@@ -21,9 +21,8 @@ from mlncla.grounding import GroundingOptions
 from mlncla.inference import explain
 from mlncla.knowledge import COUNT_MODES, PRIOR_MEANS, STRATEGIES, TRAINING_MODES, LearnerConfig
 from mlncla.knowledge.functional import declare_functional
-from mlncla.knowledge.report import report_summary
 from mlncla.store import KnowledgeBase, StoreOptions, Verification, knowledge_to_json, verify_file
-from mlncla.syntax import load_database, load_mln, save_mln
+from mlncla.syntax import load_database, load_mln
 from mlncla.syntax.printer import format_declaration, format_formula
 
 __all__ = ["register"]
@@ -197,8 +196,8 @@ def _init(args: argparse.Namespace) -> int:
         )
         if databases:
             inputs = {str(p): p.read_text(encoding="utf-8") for p in args.db}
-            report = kb.learn(None, databases, inputs=inputs)
-            print(f"step {report['step']}: {report_summary(report)}")
+            report = kb.learn(evidence=databases, inputs=inputs)
+            print(f"step {report.step}: {report.summary()}")
     return 0
 
 
@@ -214,9 +213,9 @@ def _learn(args: argparse.Namespace) -> int:
         }
         report = kb.learn(mln, databases, inputs=inputs)
         if args.format == "json":
-            print(json.dumps(report, indent=2))
+            print(json.dumps(report.to_json(), indent=2))
         else:
-            print(f"step {report['step']}: {report_summary(report)}")
+            print(f"step {report.step}: {report.summary()}")
     return 0
 
 
@@ -225,16 +224,15 @@ def _query(args: argparse.Namespace) -> int:
         check_output(args.output)
     grounding = GroundingOptions(max_atoms=args.max_ground_atoms, merge_formulas=True)
     with KnowledgeBase.open(args.kb) as kb:
-        learner = kb.learner()
         databases = [load_database(path) for path in args.evidence]
-        result = learner.query(
+        result = kb.query(
             databases,
             query=args.query,
             grounding=grounding,
             closed_world=args.closed_world,
             open_world=args.open_world,
         )
-    explanations = [explain(result, atom.replace(" ", "")) for atom in args.explain]
+    explanations = [explain(result, atom) for atom in args.explain]
     text = result.format_result()
     if args.format == "json":
         payload = {
@@ -293,12 +291,7 @@ def _show(args: argparse.Namespace) -> int:
 def _history(args: argparse.Namespace) -> int:
     with KnowledgeBase.open(args.kb) as kb:
         for entry in kb.history():
-            if entry.kind == "learn":
-                what = report_summary(entry.report)
-            elif entry.kind == "undo":
-                what = f"back to the state after step {entry.report['to']}"
-            else:
-                what = f"created from an MLN with {entry.report.get('templates', '?')} templates"
+            what = entry.describe()
             inputs = ", ".join(f"{Path(n).name} {h[:12]}" for n, h in entry.inputs.items())
             print(f"{entry.number:>4}  {entry.created}  {entry.kind:<5}  {what}")
             if inputs:
@@ -315,13 +308,8 @@ def _undo(args: argparse.Namespace) -> int:
 
 def _export(args: argparse.Namespace) -> int:
     check_output(args.output)
-    with KnowledgeBase.open(args.kb) as kb:
-        knowledge = kb.knowledge()
-    if args.format == "json":
-        write_output(args.output, json.dumps(knowledge_to_json(knowledge), indent=2) + "\n")
-    else:
-        with writing(args.output):
-            save_mln(knowledge.to_mln()[0], args.output)
+    with KnowledgeBase.open(args.kb) as kb, writing(args.output):
+        kb.export(args.output, format=args.format)
     print(f"wrote {args.output}")
     return 0
 

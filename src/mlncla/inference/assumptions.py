@@ -29,6 +29,7 @@ from mlncla.model.evidence import Evidence
 from mlncla.model.mln import MLN
 from mlncla.model.signature import Signature
 from mlncla.model.typing import undeclared_predicate
+from mlncla.options import sequence
 
 __all__ = ["assumption_warnings", "check_world_options", "world_of"]
 
@@ -59,7 +60,9 @@ def check_world_options(
     ...     print(error)
     predicate 'HasWieght' is not declared; did you mean 'HasWeight'?
     """
-    closed, opened = list(closed_world), list(open_world)
+    closed = list(sequence(closed_world, "closed_world", of="predicate names"))
+    opened = list(sequence(open_world, "open_world", of="predicate names"))
+    query = sequence(query, "query", of="predicate names")
     for name in closed + opened:
         if not signature.has_predicate(name):
             raise undeclared_predicate(name, signature, None)

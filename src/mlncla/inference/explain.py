@@ -22,9 +22,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from mlncla.errors import InferenceError
 from mlncla.grounding.network import GroundNetwork
-from mlncla.inference.result import InferenceResult
+from mlncla.inference.result import InferenceResult, not_a_query_atom
+from mlncla.model.inputs import canonical_atom
 from mlncla.numeric import logistic
 from mlncla.syntax.printer import format_formula
 
@@ -98,7 +98,8 @@ class Explanation:
 
 
 def explain(result: InferenceResult, atom: str) -> Explanation:
-    """Explain the probability of ``atom`` (one of ``result``'s query atoms).
+    """Explain the probability of ``atom`` (one of ``result``'s query atoms, spaced in
+    any way: ``"HasAffordance(Mug, Grasp)"`` is ``"HasAffordance(Mug,Grasp)"``).
 
     Raises
     ------
@@ -106,12 +107,9 @@ def explain(result: InferenceResult, atom: str) -> Explanation:
         If ``atom`` is not one of the result's atoms.
     """
     names = result.names()
+    atom = canonical_atom(atom)
     if atom not in names:
-        close = [n for n in names if n.split("(")[0] == atom.split("(")[0]][:3]
-        raise InferenceError(
-            f"'{atom}' is not a query atom of this result",
-            hint=f"e.g. {', '.join(close)}" if close else "check the query predicates",
-        )
+        raise not_a_query_atom(atom, names)
     position = names.index(atom)
     atom_id = int(result.atoms[position])
     network = result.network

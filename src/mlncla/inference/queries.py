@@ -17,9 +17,11 @@ from numpy.typing import NDArray
 
 from mlncla.errors import InferenceError
 from mlncla.model.evidence import MAX_GROUND_ATOMS, Database, Evidence, Truth
+from mlncla.model.inputs import database_list
 from mlncla.model.mln import MLN
 from mlncla.model.query import QueryAtom
 from mlncla.model.typing import undeclared_predicate
+from mlncla.options import sequence
 from mlncla.syntax.query import parse_query
 
 __all__ = ["ResolvedQuery", "resolve_query"]
@@ -64,7 +66,7 @@ def resolve_query(
     MlnSyntaxError, UndeclaredPredicateError, ArityError, DomainError
         A query is malformed or does not fit the model.
     """
-    items = list(query)
+    items = list(sequence(query, "query", of="predicate names, atoms or patterns"))
     if not items:
         raise InferenceError("no query predicates given", hint="pass query=['Pred', ...]")
     texts = [q for q in items if isinstance(q, str)]
@@ -89,4 +91,5 @@ def _evidence_for(
         if query <= evidence.query:
             return evidence
         return evidence.rebuilt(mln.signature, query, max_atoms)
-    return Evidence.from_databases(mln.signature, list(evidence), query=query, max_atoms=max_atoms)
+    databases = database_list(evidence, "evidence")
+    return Evidence.from_databases(mln.signature, databases, query=query, max_atoms=max_atoms)

@@ -7,11 +7,22 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from mlncla.errors import InferenceError
 from mlncla.grounding.components import Components
 from mlncla.grounding.network import GroundNetwork
 from mlncla.model.evidence import AtomIndex
+from mlncla.model.inputs import canonical_atom
 
-__all__ = ["Diagnostics", "InferenceResult"]
+__all__ = ["Diagnostics", "InferenceResult", "not_a_query_atom"]
+
+
+def not_a_query_atom(atom: str, names: list[str]) -> InferenceError:
+    """The error for an atom a result does not hold, naming ones of the same predicate."""
+    close = [n for n in names if n.split("(")[0] == atom.split("(")[0]][:3]
+    return InferenceError(
+        f"'{atom}' is not a query atom of this result",
+        hint=f"e.g. {', '.join(close)}" if close else "check the query predicates",
+    )
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -149,7 +160,18 @@ class InferenceResult:
         return dict(zip(self.names(), (float(p) for p in self.probabilities), strict=True))
 
     def probability(self, atom: str) -> float:
-        return self.marginals()[atom]
+        """The marginal of one query atom, however spaced (``"Smokes(Anna, Bob)"``).
+
+        Raises
+        ------
+        InferenceError
+            ``atom`` is not a query atom of this result (with the closest ones).
+        """
+        wanted = canonical_atom(atom)
+        marginals = self.marginals()
+        if wanted not in marginals:
+            raise not_a_query_atom(wanted, list(marginals))
+        return marginals[wanted]
 
     def displayed_probabilities(self) -> NDArray[np.float64]:
         """Probabilities as printed: a finite log-odds never shows as certainty.

@@ -1,6 +1,8 @@
 """Knowledge layer: MLN-CLA's Knowledge Lists and Categories, strategies, the learner."""
 
+from mlncla.knowledge.config import PRIOR_MEANS, LearnerConfig
 from mlncla.knowledge.counts import COUNT_MODES, evidence_counts
+from mlncla.knowledge.cumulative import CumulativeLearner
 from mlncla.knowledge.functional import declare_functional, functional_arguments
 from mlncla.knowledge.knowledge_list import (
     FormulaKey,
@@ -10,13 +12,7 @@ from mlncla.knowledge.knowledge_list import (
     domain_set,
     template_text,
 )
-from mlncla.knowledge.learner import (
-    PRIOR_MEANS,
-    TRAINING_MODES,
-    CumulativeLearner,
-    LearnerConfig,
-    learning_step,
-)
+from mlncla.knowledge.learner import TRAINING_MODES, learning_step
 from mlncla.knowledge.report import FormulaChange, StepReport
 from mlncla.knowledge.strategies import STRATEGIES, Strategy, Triplet
 

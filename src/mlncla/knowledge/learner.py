@@ -33,20 +33,16 @@ returns, so a failing step changes nothing.
 
 from __future__ import annotations
 
-import threading
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass
 from functools import lru_cache
-from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from mlncla.errors import MlnclaError
-from mlncla.inference import InferenceResult, infer
-from mlncla.inference.assumptions import check_world_options
-from mlncla.knowledge.counts import COUNT_MODES, evidence_counts
+from mlncla.knowledge.config import PRIOR_MEANS, LearnerConfig
+from mlncla.knowledge.counts import evidence_counts
 from mlncla.knowledge.elements import StepElements, step_elements, working_signature
 from mlncla.knowledge.functional import block_changes, check_step_blocks
 from mlncla.knowledge.knowledge_list import (
@@ -58,143 +54,20 @@ from mlncla.knowledge.knowledge_list import (
 )
 from mlncla.knowledge.report import FormulaChange, StepReport
 from mlncla.knowledge.strategies import (
-    STRATEGIES,
     TRAINING_MODES,
     Strategy,
     Triplet,
     curvature_of,
-    training_of,
 )
 from mlncla.learning import learn_weights
 from mlncla.logic.analysis import predicates as formula_predicates
 from mlncla.logic.formula import Formula
-from mlncla.model.evidence import Database, Evidence
+from mlncla.model.evidence import Database
+from mlncla.model.inputs import database_list
 from mlncla.model.mln import MLN, FormulaTemplate, unit_template
-from mlncla.options import Flag, Integer, OneOf, Real, Rule, validate
 from mlncla.syntax.printer import format_formula
 
-__all__ = [
-    "PRIOR_MEANS",
-    "TRAINING_MODES",
-    "CumulativeLearner",
-    "LearnerConfig",
-    "learning_step",
-]
-
-PRIOR_MEANS = ("stored", "zero")
-
-
-class _Names(Rule):
-    def allows(self, value: Any) -> bool:
-        return all(isinstance(name, str) and name for name in value)
-
-    def describe(self) -> str:
-        return "predicate names"
-
-
-@dataclass(frozen=True, kw_only=True)
-class LearnerConfig:
-    """How the cumulative learner learns.
-
-    strategy
-        ``naive``, ``conservative``, ``balanced`` (paper), ``bayes``, ``laplace``,
-        ``laplace-full`` or ``online``, or any registered.
-    query
-        Query predicates: categories with one are trained discriminatively on them.
-    count_mode
-        Evidence count z: ``predicate`` (paper) or ``literal``.
-    structure_threshold
-        Structure-learn when the known fraction of the step's elements is at least this
-        (1.0: only when everything is known); ``None`` never structure-learns.
-    structure_min_atoms, structure_max_scored
-        Bounds on a structure step: it runs only on a step of at least this many ground
-        atoms (a step with fewer -- one re-observed object has about ten -- cannot support
-        a new clause, and is weight-learned instead), and stops searching for clauses once
-        this many candidates have been scored (0: no limit). A count, not a time, so the
-        knowledge learned does not depend on the machine or its load.
-    prior_stdev, prior_mean
-        The training prior, as Alchemy's ``learnwts`` on a category written out with its
-        current weights: stdev 2 discriminative, 100 generative; ``prior_mean="stored"``
-        centres each formula's prior on its stored weight (``"zero"``: on 0, for
-        comparison). The ``bayes`` strategy narrows the stdev with the evidence count.
-    unit_clauses
-        Train a unit clause per query predicate in each category trained
-        discriminatively (Alchemy's ``learnwts`` adds them by default), kept as triplets.
-        Off by default: on the affordance data it gains 0.004-0.007 test AUC but loses
-        calibration (test log-likelihood per atom -0.34 -> -0.39 with ``naive``), since
-        every category learns the base rate on its own and the query MLN adds them up.
-    training
-        How a weight-learning step trains the touched categories: ``"category"`` (the
-        paper's: each one alone, as a standalone MLN), ``"joint"`` (together, in one MLN
-        with every other category's formulas fixed at their stored weights) or
-        ``"online"`` (as joint, ``online_passes`` AdaGrad steps of size ``online_rate``
-        from the stored weights). ``None``: the strategy's default (``laplace``: joint,
-        ``online``: online, the paper's strategies: category).
-    """
-
-    strategy: str = "balanced"
-    query: tuple[str, ...] = ()
-    count_mode: str = "predicate"
-    structure_threshold: float | None = 1.0
-    structure_min_atoms: int = 50
-    structure_max_scored: int = 20_000
-    prior_stdev: float | None = None
-    prior_mean: str = "stored"
-    unit_clauses: bool = False
-    max_iterations: int = 1000
-    exact_max_atoms: int = 12
-    training: str | None = None
-    online_passes: int = 5
-    online_rate: float = 0.5
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "query", tuple(self.query))
-        validate(
-            self,
-            strategy=OneOf(*STRATEGIES.names()),
-            query=_Names(),
-            count_mode=OneOf(*COUNT_MODES),
-            structure_threshold=Real(low=0.0, high=1.0, optional=True),
-            structure_min_atoms=Integer(low=0),
-            structure_max_scored=Integer(low=0),  # 0: no limit
-            prior_stdev=Real(low=0.0, open_low=True, optional=True),
-            prior_mean=OneOf(*PRIOR_MEANS),
-            unit_clauses=Flag(),
-            max_iterations=Integer(low=1),
-            exact_max_atoms=Integer(low=0, high=30),
-            training=OneOf(None, *TRAINING_MODES),
-            online_passes=Integer(low=1),
-            online_rate=Real(low=0.0, open_low=True),
-        )
-
-    def describe(self) -> str:
-        """One line: the strategy and the training prior, as ``kb show`` prints them."""
-        stdev = "2 / 100" if self.prior_stdev is None else f"{self.prior_stdev:g}"
-        mean = "stored weight" if self.prior_mean == "stored" else "0"
-        return (
-            f"strategy {self.strategy}, prior N({mean}, stdev {stdev}), "
-            f"unit clauses {'on' if self.unit_clauses else 'off'}, "
-            f"evidence counts {self.count_mode}, query {', '.join(self.query) or '-'}, "
-            f"training {self.training_mode}"
-        )
-
-    @classmethod
-    def from_stored(cls, values: dict[str, Any]) -> LearnerConfig:
-        """The configuration a knowledge base stored (as ``dataclasses.asdict``).
-
-        Knowledge bases written before structure steps were bounded by a count stored a
-        time budget in seconds: it is dropped, and the count budget's default applies.
-        """
-        return cls(**{k: v for k, v in values.items() if k != "structure_time_budget"})
-
-    @property
-    def strategy_object(self) -> Strategy:
-        return STRATEGIES.get(self.strategy)
-
-    @property
-    def training_mode(self) -> str:
-        """The training mode in effect: the configured one or the strategy's default."""
-        return self.training or training_of(self.strategy_object)
+__all__ = ["PRIOR_MEANS", "TRAINING_MODES", "LearnerConfig", "learning_step"]
 
 
 def _unit_templates(
@@ -230,6 +103,7 @@ def learning_step(
         nothing is changed.
     """
     started = time.perf_counter()
+    databases = database_list(databases)
     if mln is None and not databases:
         raise MlnclaError("a learning step needs an MLN, a database or both")
     strategy = config.strategy_object
@@ -516,123 +390,3 @@ def _changes(
                 )
             )
     return tuple(rows)
-
-
-class CumulativeLearner:
-    """Holds a Knowledge List and learns from a stream of steps.
-
-    >>> from mlncla.syntax import parse_database, parse_mln
-    >>> mln = parse_mln("object = {Ball}\\nShape(object, shape)\\nAff(object, action)\\n"
-    ...                 "Shape(o, +s) => Aff(o, +a)")
-    >>> learner = CumulativeLearner.from_mln(mln, LearnerConfig(query=("Aff",)))
-    >>> db = parse_database("Shape(Ball, Round)\\nAff(Ball, Throw)")
-    >>> report = learner.learn(evidence=db)
-    >>> report.mode, report.unknown["constants"]
-    ('weights', {'shape': ['Round'], 'action': ['Throw']})
-    """
-
-    def __init__(self, knowledge: KnowledgeList, config: LearnerConfig) -> None:
-        self._knowledge = knowledge
-        self.config = config
-        # Steps from several threads are applied one after another: each reads the
-        # knowledge the previous one wrote (without the lock, concurrent steps overwrite
-        # each other's results).
-        self._lock = threading.Lock()
-        self._query_memo: tuple[KnowledgeList, MLN] | None = None
-
-    def __repr__(self) -> str:
-        return f"CumulativeLearner({self.config.describe()}; {self._knowledge!r})"
-
-    def __getstate__(self) -> dict[str, object]:
-        state = self.__dict__.copy()
-        del state["_lock"]
-        return state
-
-    def __setstate__(self, state: dict[str, object]) -> None:
-        self.__dict__.update(state)
-        self._lock = threading.Lock()
-
-    @classmethod
-    def from_mln(cls, mln: MLN, config: LearnerConfig | None = None) -> CumulativeLearner:
-        config = config or LearnerConfig()
-        return cls(KnowledgeList.from_mln(mln, config.strategy_object), config)
-
-    @property
-    def knowledge(self) -> KnowledgeList:
-        return self._knowledge
-
-    def learn(
-        self, mln: MLN | None = None, evidence: Database | Sequence[Database] | None = None
-    ) -> StepReport:
-        """One learning step (see :func:`learning_step`); the state changes only on success."""
-        databases = [evidence] if isinstance(evidence, Database) else list(evidence or ())
-        with self._lock:
-            knowledge, report = learning_step(self._knowledge, self.config, mln, databases)
-            self._knowledge = knowledge
-        return report
-
-    def to_mln(self) -> MLN:
-        """The whole Knowledge List as one MLN (all categories, current weights)."""
-        return self._knowledge.to_mln()[0]
-
-    def _query_mln(self) -> MLN:
-        """The query MLN over the model's own constants, built once per Knowledge List."""
-        knowledge = self._knowledge
-        memo = self._query_memo
-        if memo is None or memo[0] is not knowledge:
-            full = knowledge.to_mln()[0]
-            memo = (
-                knowledge,
-                full.with_signature(working_signature(full.signature, full.templates)),
-            )
-            self._query_memo = memo
-        return memo[1]
-
-    def query(
-        self,
-        evidence: Evidence | Database | Sequence[Database],
-        *,
-        query: Sequence[str] | None = None,
-        closed_world: Sequence[str] = (),
-        open_world: Sequence[str] = (),
-        **options: object,
-    ) -> InferenceResult:
-        """Marginals of the query predicates given ``evidence`` (exact where possible).
-
-        Only the evidence's own objects are grounded (open domains keep just the
-        constants formulas mention), as Alchemy does with a model that declares none.
-        ``closed_world`` / ``open_world`` override the world assumption of evidence
-        predicates (see :mod:`mlncla.inference.assumptions`); the result's
-        ``diagnostics.warnings`` say which was taken where an object lacks a property.
-
-        Raises
-        ------
-        UndeclaredPredicateError, SemanticError
-            An unknown predicate (with the closest name), a closed query predicate, or
-            one both open and closed.
-        """
-        names = list(query or self.config.query)
-        if not names:
-            raise MlnclaError("no query predicates", hint="pass query=[...] or configure them")
-        mln = self._query_mln()
-        check_world_options(mln.signature, names, closed_world, open_world)
-        if isinstance(evidence, Database):
-            evidence = [evidence]
-        if isinstance(evidence, Evidence):  # its world settings, over the model's signature
-            wanted = evidence.query | frozenset(names)
-            evidence = Evidence.from_databases(
-                mln.signature,
-                evidence.databases,
-                query=wanted,
-                open_world=(evidence.open_world - wanted - set(closed_world)) | set(open_world),
-                closed_world=(evidence.closed_world - wanted - set(open_world)) | set(closed_world),
-            )
-        elif closed_world or open_world:
-            evidence = Evidence.from_databases(
-                mln.signature,
-                list(evidence),
-                query=names,
-                open_world=open_world,
-                closed_world=closed_world,
-            )
-        return infer(mln, evidence, query=names, **options)  # type: ignore[arg-type]

@@ -25,10 +25,11 @@ from mlncla.learning.threads import blas_threads
 from mlncla.logic.analysis import predicates as formula_predicates
 from mlncla.logic.formula import Atom, Variable
 from mlncla.model.evidence import Database
+from mlncla.model.inputs import database_list
 from mlncla.model.mln import MLN, unit_template
 from mlncla.model.signature import Domain, Signature
 from mlncla.model.typing import undeclared_predicate
-from mlncla.options import OptionError, resolve
+from mlncla.options import OptionError, resolve, sequence
 from mlncla.syntax.printer import format_formula
 
 __all__ = [
@@ -192,6 +193,8 @@ def learn_weights(
     """
     started = time.perf_counter()
     options = resolve(LearningOptions, options, overrides)
+    databases = database_list(databases)
+    query = sequence(query, "query", of="predicate names")
     with blas_threads(options.blas_threads):
         return _learn(mln, databases, query, options, fixed, prior_precision, progress, started)
 

@@ -31,6 +31,7 @@ from mlncla.errors import (
 from mlncla.model.limits import MAX_GROUND_ATOMS, check_atom_table
 from mlncla.model.signature import Signature
 from mlncla.model.typing import check_atom_signature, undeclared_predicate
+from mlncla.options import sequence
 
 __all__ = [
     "MAX_GROUND_ATOMS",
@@ -276,9 +277,14 @@ class Evidence:
         BlockConstraintError
             A ``!`` block has two true atoms.
         """
-        query_set = frozenset(query)
-        open_set = frozenset(open_world)
-        closed_set = frozenset(closed_world)
+        query_set = frozenset(sequence(query, "query", of="predicate names"))
+        open_set = frozenset(sequence(open_world, "open_world", of="predicate names"))
+        closed_set = frozenset(sequence(closed_world, "closed_world", of="predicate names"))
+        databases = (
+            [databases]
+            if isinstance(databases, Database)
+            else sequence(databases, "databases", of="databases")
+        )
         for name in query_set | open_set | closed_set:
             if not signature.has_predicate(name):
                 raise undeclared_predicate(name, signature, None)

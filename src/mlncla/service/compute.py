@@ -56,7 +56,7 @@ def compute_query(
 
 
 def _explanation(result: Any, atom: str) -> ExplanationBody:
-    found = explain(result, atom.replace(" ", ""))
+    found = explain(result, atom)
     return ExplanationBody(
         atom=found.atom,
         probability=found.probability,

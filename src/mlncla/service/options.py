@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from mlncla.grounding import GroundingOptions
-from mlncla.options import Each, Integer, OptionError, Real, Rule, validate
+from mlncla.options import Each, Integer, OptionError, Real, Rule, sequence, validate
 from mlncla.store import StoreOptions
 
 __all__ = ["MIN_TOKEN_LENGTH", "ServiceOptions", "default_workers"]
@@ -103,8 +103,8 @@ class ServiceOptions:
     store: StoreOptions = field(default_factory=StoreOptions)
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "allowed_hosts", tuple(self.allowed_hosts))
-        object.__setattr__(self, "cors_origins", tuple(self.cors_origins))
+        for name in ("allowed_hosts", "cors_origins"):
+            object.__setattr__(self, name, sequence(getattr(self, name), f"ServiceOptions.{name}"))
         validate(
             self,
             max_body_bytes=Integer(low=1),

@@ -105,7 +105,7 @@ def _learn(kb: KnowledgeBase, request: LearnRequest) -> dict[str, Any]:
     if request.evidence is not None:
         databases.append(parse_evidence(request.evidence, request.evidence_name))
         inputs[request.evidence_name] = evidence_text(request.evidence, request.evidence_name)
-    return kb.learn(mln, databases, inputs=inputs, base=request.base)
+    return kb.learn(mln, databases, inputs=inputs, base=request.base).to_json()
 
 
 def run(connection: Connection, path: Path, options: StoreOptions) -> None:

@@ -24,8 +24,8 @@ from pathlib import Path
 from typing import Any
 
 from mlncla.errors import MlnclaError
+from mlncla.knowledge.config import LearnerConfig
 from mlncla.knowledge.knowledge_list import KnowledgeList
-from mlncla.knowledge.learner import LearnerConfig
 from mlncla.store.connections import Connections, StoreHooks, StoreOptions
 from mlncla.store.errors import KnowledgeBaseDamagedError, KnowledgeBaseError
 from mlncla.store.rows import COLUMNS, StoredStep, meta_checksum

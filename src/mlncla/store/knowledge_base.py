@@ -27,26 +27,29 @@ shared between threads: each thread reads and writes through its own connection.
 from __future__ import annotations
 
 import contextlib
-import hashlib
 import json
 import logging
-import sqlite3
 import threading
 import time
-from collections.abc import Callable, Iterator, Mapping, Sequence
-from dataclasses import asdict, dataclass
-from datetime import datetime, timezone
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict, replace
 from pathlib import Path
 from typing import Any
 
 from mlncla.errors import MlnclaError
+from mlncla.inference import InferenceResult
+from mlncla.inference.explain import Explanation
+from mlncla.knowledge.config import LearnerConfig
+from mlncla.knowledge.cumulative import CumulativeLearner, StepEvidence, step_inputs
 from mlncla.knowledge.knowledge_list import KnowledgeList
-from mlncla.knowledge.learner import CumulativeLearner, LearnerConfig, learning_step
-from mlncla.model.evidence import Database
+from mlncla.knowledge.learner import learning_step
+from mlncla.knowledge.report import StepReport
+from mlncla.model.evidence import Evidence
 from mlncla.model.mln import MLN
+from mlncla.options import OptionError
 from mlncla.store.connections import Connections, StoreHooks, StoreOptions
-from mlncla.store.deltas import knowledge_delta
-from mlncla.store.errors import KnowledgeBaseError, StepConflictError, damaged
+from mlncla.store.errors import KnowledgeBaseError, damaged
+from mlncla.store.history import HistoryEntry, digest
 from mlncla.store.rows import (
     INSERT,
     StoredStep,
@@ -64,67 +67,35 @@ from mlncla.store.schema import (
     write_meta_checksum,
 )
 from mlncla.store.serialize import knowledge_to_json
+from mlncla.store.writing import StepWriting, last_step, now
+from mlncla.syntax import format_mln, parse_mln, save_mln
 
 __all__ = ["SCHEMA_VERSION", "HistoryEntry", "KnowledgeBase", "digest"]
 
 log = logging.getLogger(__name__)
 
 _CACHED_STEPS = 4
-
-# A step's computation: the base knowledge -> (report, new knowledge).
-_Compute = Callable[[KnowledgeList], tuple[dict[str, Any], KnowledgeList]]
+_CACHED_LEARNERS = 2  # steps whose learner (and its query MLN) queries reuse
 
 
-def digest(text: str) -> str:
-    return hashlib.sha256(text.encode("utf-8")).hexdigest()
-
-
-@dataclass(frozen=True)
-class HistoryEntry:
-    number: int
-    created: str
-    kind: str
-    inputs: dict[str, str]
-    report: dict[str, Any]
-    base: int | None = None
-
-
-class _LockBudget:
-    """The seconds a step may still wait for the write lock: ``StoreOptions.timeout`` for
-    all its attempts together (the time spent computing the step does not count)."""
-
-    def __init__(self, connections: Connections, seconds: float) -> None:
-        self._connections = connections
-        self._left = seconds
-
-    @contextlib.contextmanager
-    def write(self, what: str) -> Iterator[sqlite3.Connection]:
-        started = time.monotonic()
-        with self._connections.write(what, self._left) as connection:
-            self._left -= time.monotonic() - started  # the lock is held from here on
-            yield connection
-
-
-def _now() -> str:
-    return datetime.now(timezone.utc).isoformat(timespec="seconds")
-
-
-def _last_step(connection: sqlite3.Connection) -> int:
-    (number,) = connection.execute("SELECT MAX(number) FROM steps").fetchone()
-    return int(number)
-
-
-class KnowledgeBase:
+class KnowledgeBase(StepWriting):
     """A knowledge base on disk. Create with :meth:`create`, open with :meth:`open`.
+
+    The same ``learn`` / ``query`` / ``explain`` as :class:`CumulativeLearner`, each step
+    stored as one transaction, plus :meth:`history`, :meth:`undo` and :meth:`export`.
+    See ``docs/python-api.md`` for a worked example.
 
     >>> import tempfile
     >>> from mlncla.syntax import parse_database, parse_mln
     >>> mln = parse_mln("Shape(object, shape)\\nAff(object, action)\\nShape(o, +s) => Aff(o, +a)")
     >>> folder = tempfile.mkdtemp()
     >>> with KnowledgeBase.create(f"{folder}/robot.kb", mln, LearnerConfig(query=("Aff",))) as kb:
-    ...     report = kb.learn(databases=[parse_database("Shape(Ball, Round)\\nAff(Ball, Throw)")])
-    ...     report["step"], report["base"], [e.kind for e in kb.history()]
+    ...     report = kb.learn(evidence=["Shape(Ball, Round)", "Aff(Ball, Throw)"])
+    ...     report.step, report.base, [e.kind for e in kb.history()]
     (1, 0, ['init', 'learn'])
+    >>> with KnowledgeBase.open(f"{folder}/robot.kb") as kb:
+    ...     round(kb.query(["Shape(Cup, Round)"]).probability("Aff(Cup, Throw)"), 3)
+    0.739
     """
 
     def __init__(
@@ -140,6 +111,7 @@ class KnowledgeBase:
         self._connections = Connections(path, self.options, self._hooks)
         self._lock = threading.Lock()
         self._cache: dict[int, KnowledgeList] = {}
+        self._learners: dict[int, CumulativeLearner] = {}
         self._config: LearnerConfig | None = None
 
     # -- lifecycle ---------------------------------------------------------------------
@@ -147,7 +119,7 @@ class KnowledgeBase:
     def create(
         cls,
         path: str | Path,
-        mln: MLN,
+        mln: MLN | str,
         config: LearnerConfig | None = None,
         *,
         options: StoreOptions | None = None,
@@ -155,10 +127,25 @@ class KnowledgeBase:
     ) -> KnowledgeBase:
         """A new knowledge base holding ``mln`` as step 0.
 
+        Parameters
+        ----------
+        path
+            The file to create (it must not exist).
+        mln
+            The initial declarations and formulas: an MLN, or ``.mln`` text.
+        config
+            How its steps learn (stored with it; default ``LearnerConfig()``).
+        options, hooks
+            How the file is accessed (:class:`StoreOptions`; hooks are for tests).
+
         Raises
         ------
         KnowledgeBaseError
             If ``path`` exists, or cannot be written (a typed subclass says why).
+        OptionError
+            ``config`` is not a :class:`LearnerConfig`.
+        MlnSyntaxError, SemanticError
+            ``mln`` is text that does not parse.
         """
         path = Path(path)
         if path.exists():
@@ -166,6 +153,13 @@ class KnowledgeBase:
                 f"{path} already exists", hint="choose another path, or delete the old file"
             )
         config = config or LearnerConfig()
+        if not isinstance(config, LearnerConfig):
+            raise OptionError(
+                f"config must be a LearnerConfig, got {type(config).__name__}",
+                hint="pass LearnerConfig(query=(...), strategy=...)",
+            )
+        if isinstance(mln, str):
+            mln = parse_mln(mln, path="<mln>")
         knowledge = KnowledgeList.from_mln(mln, config.strategy_object)
         kb = cls(path, options=options, hooks=hooks)
         try:
@@ -180,14 +174,14 @@ class KnowledgeBase:
                     "INSERT INTO meta VALUES (?, ?)",
                     [
                         ("schema_version", str(SCHEMA_VERSION)),
-                        ("created", _now()),
+                        ("created", now()),
                         ("config", json.dumps(asdict(config))),
                     ],
                 )
                 write_meta_checksum(connection)
                 values = (
                     0,
-                    _now(),
+                    now(),
                     "init",
                     "{}",
                     pack({"templates": len(mln.templates)}),
@@ -273,7 +267,7 @@ class KnowledgeBase:
     def step(self) -> int:
         """The number of the last step."""
         with self._connections.guard("reading the last step"):
-            return _last_step(self._connections.get())
+            return last_step(self._connections.get())
 
     def knowledge(self, step: int | None = None) -> KnowledgeList:
         """The Knowledge List after ``step`` (default: the last step)."""
@@ -284,7 +278,7 @@ class KnowledgeBase:
         a step's knowledge never changes once it is committed."""
         with self._connections.guard("reading the knowledge"):
             connection = self._connections.get()
-            number = _last_step(connection) if step is None else step
+            number = last_step(connection) if step is None else step
             # Walk back to a snapshot (or a step in memory), then apply the deltas forward.
             pending: list[StoredStep] = []
             wanted = number
@@ -296,7 +290,7 @@ class KnowledgeBase:
                 row = read_step(connection, self.path, wanted)
                 if row is None and wanted == number:
                     raise KnowledgeBaseError(
-                        f"no step {number} in {self.path} (last: {_last_step(connection)})"
+                        f"no step {number} in {self.path} (last: {last_step(connection)})"
                     )
                 if row is None:
                     raise damaged(self.path, f"step {pending[-1].number}", "its base is missing")
@@ -319,8 +313,25 @@ class KnowledgeBase:
             while len(self._cache) > _CACHED_STEPS:
                 del self._cache[min(self._cache)]
 
-    def learner(self) -> CumulativeLearner:
-        return CumulativeLearner(self.knowledge(), self.config)
+    def learner(self, step: int | None = None) -> CumulativeLearner:
+        """A :class:`CumulativeLearner` over the knowledge after ``step`` (default: the
+        last step), kept for the next queries of that step.
+
+        Raises
+        ------
+        KnowledgeBaseError
+            There is no step ``step``.
+        """
+        number, knowledge = self.snapshot(step)
+        with self._lock:
+            learner = self._learners.get(number)
+        if learner is None or learner.knowledge is not knowledge:
+            learner = CumulativeLearner(knowledge, self.config)
+            with self._lock:
+                self._learners[number] = learner
+                while len(self._learners) > _CACHED_LEARNERS:
+                    del self._learners[min(self._learners)]
+        return learner
 
     def history(self, offset: int = 0, limit: int | None = None) -> list[HistoryEntry]:
         """The steps in order, from step ``offset``, at most ``limit`` of them."""
@@ -342,20 +353,41 @@ class KnowledgeBase:
     def learn(
         self,
         mln: MLN | None = None,
-        databases: Sequence[Database] = (),
+        evidence: StepEvidence | None = None,
         *,
+        formulas: str | None = None,
         inputs: Mapping[str, str] | None = None,
         base: int | None = None,
-    ) -> dict[str, Any]:
-        """One learning step, stored atomically; returns its report as JSON data, with the
-        ``step`` it was stored as and the ``base`` step it was computed from.
+    ) -> StepReport:
+        """One learning step, stored atomically: the arguments and the report of
+        :meth:`CumulativeLearner.learn <mlncla.knowledge.CumulativeLearner.learn>`, with
+        the report's ``step`` (the number it was stored as), ``base`` (the step it was
+        computed on) and ``inputs`` filled in.
 
-        ``inputs`` maps input names (file names) to their text, hashed into the history.
-        ``base`` pins the base step: if it is not the last step when the step is written,
-        :class:`StepConflictError` is raised instead of recomputing.
+        Parameters
+        ----------
+        mln
+            New declarations and formulas, as an MLN.
+        evidence
+            A :class:`Database`, a sequence of them, or ground literals as strings.
+        formulas
+            New rules as ``.mln`` text, parsed against the knowledge base's declarations
+            (a rule over known predicates needs no declaration).
+        inputs
+            Input names (file names) -> their text, hashed into the history (``formulas``
+            is hashed as ``<formulas>`` unless named here).
+        base
+            Pin the base step: if it is not the last step when the step is written,
+            :class:`StepConflictError` is raised instead of recomputing.
+
+        Returns
+        -------
+        StepReport
 
         Raises
         ------
+        OptionError
+            A bare string as evidence, or both ``mln`` and ``formulas``.
         MlnclaError
             Bad input (nothing is written).
         StepConflictError
@@ -364,18 +396,99 @@ class KnowledgeBase:
             The file cannot be written (a typed subclass says why; nothing is written).
         """
         config = self.config
-        databases = list(databases)
+        mln, databases = step_inputs(self.knowledge().signature, mln, evidence, formulas)
+        named = dict(inputs or {})
+        if formulas is not None and not named:
+            named["<formulas>"] = formulas
+        hashes = {name: digest(text) for name, text in named.items()}
+        made: list[StepReport] = []
 
         def compute(knowledge: KnowledgeList) -> tuple[dict[str, Any], KnowledgeList]:
             started = time.perf_counter()
             new, report = learning_step(knowledge, config, mln, databases)
+            report = replace(report, wall_time=time.perf_counter() - started, inputs=hashes)
+            made.append(report)
             data = report.to_json()
-            data["wall_time"] = time.perf_counter() - started
+            del data["step"], data["base"]  # not known until the step is written
             return data, new
 
-        hashes = {name: digest(text) for name, text in (inputs or {}).items()}
-        number, stored_base, data = self._append("learn", hashes, compute, base)
-        return {**data, "step": number, "base": stored_base}
+        number, stored_base, _ = self._append("learn", hashes, compute, base)
+        return replace(made[-1], step=number, base=stored_base)
+
+    def query(
+        self,
+        evidence: Evidence | StepEvidence,
+        *,
+        query: Sequence[str] | None = None,
+        step: int | None = None,
+        **options: Any,
+    ) -> InferenceResult:
+        """Marginals of the query predicates given ``evidence``, from the knowledge after
+        ``step`` (default: the last step): the arguments of
+        :meth:`CumulativeLearner.query <mlncla.knowledge.CumulativeLearner.query>`.
+
+        The result's ``diagnostics`` say how each answer was computed and, for sampled
+        components, how well the chains converged (``rhat``, ``effective_samples``).
+
+        Raises
+        ------
+        OptionError
+            A bare string where a sequence is expected.
+        UndeclaredPredicateError, SemanticError
+            An unknown predicate (with the closest name), or a bad world assumption.
+        KnowledgeBaseError
+            There is no step ``step``.
+        """
+        return self.learner(step).query(evidence, query=query, **options)
+
+    def explain(
+        self,
+        evidence: Evidence | StepEvidence,
+        atom: str,
+        *,
+        query: Sequence[str] | None = None,
+        step: int | None = None,
+        **options: Any,
+    ) -> Explanation:
+        """Why ``atom`` (spaced in any way) has its probability given ``evidence``: the
+        ground formulas that pull it up or down. The other arguments are :meth:`query`'s.
+
+        Raises
+        ------
+        InferenceError
+            ``atom`` is not a query atom of the answer (with the closest ones).
+        """
+        return self.learner(step).explain(evidence, atom, query=query, **options)
+
+    def export(
+        self, path: str | Path | None = None, *, format: str = "mln", step: int | None = None
+    ) -> str:
+        """The knowledge after ``step`` (default: the last) as ``.mln`` text, every
+        ``+`` template expanded and weighted (which Alchemy reads), or as JSON
+        (``format="json"``); written to ``path`` too if one is given.
+
+        Raises
+        ------
+        OptionError
+            ``format`` is neither ``"mln"`` nor ``"json"``.
+        OSError
+            ``path`` cannot be written.
+        """
+        if format not in ("mln", "json"):
+            raise OptionError(
+                f"format must be one of 'mln', 'json', got {format!r}",
+                hint="export(format='mln') or export(format='json')",
+            )
+        knowledge = self.knowledge(step)
+        if format == "json":
+            text = json.dumps(knowledge_to_json(knowledge), indent=2) + "\n"
+            if path is not None:
+                Path(path).write_text(text, encoding="utf-8")
+            return text
+        mln = knowledge.to_mln()[0]
+        if path is not None:
+            save_mln(mln, path)  # (which also keeps its parse for the next load_mln)
+        return format_mln(mln, expand=True)
 
     def undo(self, to: int, *, base: int | None = None) -> int:
         """Restore the state after step ``to`` (recorded as a new step); returns its number.
@@ -396,85 +509,3 @@ class KnowledgeBase:
         restored = self.knowledge(to)
         number, _, _ = self._append("undo", {}, lambda _: ({"to": to}, restored), base, retries=1)
         return number
-
-    def _append(
-        self,
-        kind: str,
-        inputs: dict[str, str],
-        compute: _Compute,
-        pinned: int | None,
-        retries: int | None = None,
-    ) -> tuple[int, int, dict[str, Any]]:
-        """Compute a step on its base and append it if the base is still the last step."""
-        retries = self.options.retries if retries is None else retries
-        if pinned is not None:
-            retries = 0
-        budget = _LockBudget(self._connections, self.options.timeout)
-        for attempt in range(retries + 1):
-            if attempt > 0 and attempt == retries:
-                # The last chance: compute while holding the write lock, so no one can
-                # overtake us (other writers wait up to StoreOptions.timeout).
-                with budget.write(f"writing a {kind} step") as connection:
-                    base = _last_step(connection)
-                    before = self.knowledge(base)
-                    report, knowledge = compute(before)
-                    stored = self._encode(base, before, knowledge)
-                    self._insert(connection, kind, inputs, report, stored, base)
-                return self._committed(base, knowledge, report)
-            base = self.step if pinned is None else pinned
-            if pinned is not None and base != self.step:
-                raise self._conflict(kind, base, self.step)
-            before = self.knowledge(base)
-            report, knowledge = compute(before)
-            stored = self._encode(base, before, knowledge)
-            with budget.write(f"writing a {kind} step") as connection:
-                last = _last_step(connection)
-                if last == base:
-                    self._insert(connection, kind, inputs, report, stored, base)
-            if last == base:  # committed (a failed commit raised)
-                return self._committed(base, knowledge, report)
-            log.info("%s step on base %d overtaken by step %d; recomputing", kind, base, last)
-        raise self._conflict(kind, base, last)
-
-    def _encode(
-        self, base: int, before: KnowledgeList, knowledge: KnowledgeList
-    ) -> tuple[bytes, int]:
-        """A step's knowledge as stored: a delta against its base, or a full snapshot
-        every ``snapshot_interval`` steps; with its depth (deltas since a snapshot)."""
-        with self._connections.guard("reading the knowledge"):
-            row = read_step(self._connections.get(), self.path, base)
-        depth = (0 if row is None else row.depth) + 1
-        if depth >= self.options.snapshot_interval:
-            return pack(knowledge_to_json(knowledge)), 0
-        return pack(knowledge_delta(before, knowledge)), depth
-
-    def _insert(
-        self,
-        connection: sqlite3.Connection,
-        kind: str,
-        inputs: dict[str, str],
-        report: dict[str, Any],
-        stored: tuple[bytes, int],
-        base: int,
-    ) -> None:
-        number = base + 1
-        blob, depth = stored
-        values = (number, _now(), kind, json.dumps(inputs), pack(report), blob, base, depth)
-        connection.execute(INSERT, (*values, row_checksum(values)))
-        if self._hooks.before_commit is not None:
-            self._hooks.before_commit(number)
-
-    def _committed(
-        self, base: int, knowledge: KnowledgeList, report: dict[str, Any]
-    ) -> tuple[int, int, dict[str, Any]]:
-        """Remember a step's knowledge, only once it is committed."""
-        self._remember(base + 1, knowledge)
-        return base + 1, base, report
-
-    def _conflict(self, kind: str, base: int, last: int) -> StepConflictError:
-        return StepConflictError(
-            f"{self.path}: the {kind} step was computed on step {base}, but step {last} is "
-            "now the last one (another writer got there first); nothing was written",
-            hint="send the step again on the new state (or allow retries: "
-            "StoreOptions(retries=...))",
-        )

@@ -32,10 +32,11 @@ from mlncla.learning.data import training_worlds
 from mlncla.learning.learn import add_unit_clauses
 from mlncla.logic import analysis
 from mlncla.model.evidence import Database
+from mlncla.model.inputs import database_list
 from mlncla.model.mln import MLN, FormulaTemplate, MLNFormula
 from mlncla.model.signature import Signature
 from mlncla.model.typing import undeclared_predicate
-from mlncla.options import resolve
+from mlncla.options import resolve, sequence
 from mlncla.structure.candidates import Language, unit_clauses
 from mlncla.structure.clauses import Clause, ClauseLiteral, ClauseTerm, Slot, Var
 from mlncla.structure.columns import ColumnCache
@@ -145,6 +146,11 @@ def learn_structure(
     """
     started = time.perf_counter()
     options = resolve(StructureOptions, options, overrides)
+    databases = database_list(databases)
+    if predicates is not None:
+        predicates = sequence(predicates, "predicates", of="predicate names")
+    if query is not None:
+        query = sequence(query, "query", of="predicate names")
     if options.discriminative:
         # Imported here: it builds on this module's helpers and results.
         from mlncla.structure.discriminative import learn_discriminative
