@@ -29,6 +29,7 @@ __all__ = [
     "InputFileError",
     "MlnSyntaxError",
     "MlnclaError",
+    "NotQueriedError",
     "OutOfMemoryError",
     "OutputFileError",
     "SemanticError",
@@ -190,6 +191,10 @@ class HardConstraintError(GroundingError):
 
 class InferenceError(MlnclaError, ValueError):
     """Inference was asked something it cannot answer (unknown atom, bad option)."""
+
+
+class NotQueriedError(InferenceError, KeyError):
+    """An atom that is not a query atom of a result (``result.probability``, ``explain``)."""
 
 
 class ConvergenceError(MlnclaError, RuntimeError):

@@ -103,8 +103,8 @@ def explain(result: InferenceResult, atom: str) -> Explanation:
 
     Raises
     ------
-    InferenceError
-        If ``atom`` is not one of the result's atoms.
+    NotQueriedError
+        If ``atom`` is not one of the result's atoms (also a ``KeyError``).
     """
     names = result.names()
     atom = canonical_atom(atom)

@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from mlncla.errors import InferenceError
+from mlncla.errors import NotQueriedError
 from mlncla.grounding.components import Components
 from mlncla.grounding.network import GroundNetwork
 from mlncla.model.evidence import AtomIndex
@@ -16,10 +16,10 @@ from mlncla.model.inputs import canonical_atom
 __all__ = ["Diagnostics", "InferenceResult", "not_a_query_atom"]
 
 
-def not_a_query_atom(atom: str, names: list[str]) -> InferenceError:
+def not_a_query_atom(atom: str, names: list[str]) -> NotQueriedError:
     """The error for an atom a result does not hold, naming ones of the same predicate."""
     close = [n for n in names if n.split("(")[0] == atom.split("(")[0]][:3]
-    return InferenceError(
+    return NotQueriedError(
         f"'{atom}' is not a query atom of this result",
         hint=f"e.g. {', '.join(close)}" if close else "check the query predicates",
     )
@@ -164,8 +164,9 @@ class InferenceResult:
 
         Raises
         ------
-        InferenceError
-            ``atom`` is not a query atom of this result (with the closest ones).
+        NotQueriedError
+            ``atom`` is not a query atom of this result (with the closest ones); also a
+            ``KeyError``, as a missing key of :meth:`marginals` was.
         """
         wanted = canonical_atom(atom)
         marginals = self.marginals()

@@ -22,21 +22,18 @@ from typing import Any, Literal
 
 from anyio import to_thread
 from fastapi import FastAPI, Query, Request
-from fastapi.exceptions import RequestValidationError
 from fastapi.middleware.cors import CORSMiddleware
-from fastapi.responses import JSONResponse, PlainTextResponse, Response
+from fastapi.responses import PlainTextResponse
 from pydantic import BaseModel
-from starlette.exceptions import HTTPException as StarletteHTTPException
 
-from mlncla.errors import MlnclaError
 from mlncla.knowledge.report import kept_counts
 from mlncla.service.answers import Answers
 from mlncla.service.calls import Call
-from mlncla.service.errors import error_body, status_of
+from mlncla.service.handlers import add_error_handlers
 from mlncla.service.inputs import ServiceInputError, ServiceNotFoundError, evidence_text
 from mlncla.service.middleware import BodyLimit, Guard, RequestTooLargeError
 from mlncla.service.options import ServiceOptions
-from mlncla.service.pool import ClientGoneError, WorkerInternalError, WorkerPool, WorkerReplyError
+from mlncla.service.pool import WorkerPool
 from mlncla.service.schemas import (
     MAX_INTEGER,
     CategoryInfo,
@@ -48,6 +45,7 @@ from mlncla.service.schemas import (
     QueryRequest,
     QueryResponse,
     StepEntry,
+    StepResponse,
     TripletBody,
     TripletPage,
     UndoRequest,
@@ -59,7 +57,7 @@ from mlncla.syntax import format_mln
 from mlncla.syntax.printer import format_declaration, format_formula
 from mlncla.version import __version__
 
-__all__ = ["RequestTooLargeError", "ServiceOptions", "create_app"]
+__all__ = ["KnowledgeService", "RequestTooLargeError", "ServiceOptions", "create_app"]
 
 log = logging.getLogger(__name__)
 
@@ -97,6 +95,236 @@ step stores nothing. When the server has a token, every request needs
 """
 
 
+class KnowledgeService:
+    """The service over one knowledge base: its state (the store, the worker pool, the
+    writers' lock, the answer cache) and one method per group of routes.
+
+    Raises
+    ------
+    KnowledgeBaseError
+        If there is no knowledge base at ``path``.
+    """
+
+    def __init__(self, path: str | Path, options: ServiceOptions | None = None) -> None:
+        self.options = options or ServiceOptions()
+        self.kb = KnowledgeBase.open(path, options=self.options.store)
+        self.pool = WorkerPool(
+            self.kb.path, size=self.options.worker_count, store=self.options.store
+        )
+        self.writer = asyncio.Lock()  # one step at a time from this server
+        self.answers = Answers(self.options.query_cache)
+
+    @asynccontextmanager
+    async def lifespan(self, _: FastAPI) -> AsyncIterator[None]:
+        """Start the workers before the first request; stop them and close the store."""
+        try:
+            await self.pool.start()  # before the first request: it does not wait for imports
+            try:
+                yield
+            finally:
+                await self.pool.close()
+        finally:
+            self.kb.close()
+
+    def app(self) -> FastAPI:
+        """The FastAPI application with every route, middleware and error handler."""
+        app = FastAPI(
+            title="mlncla knowledge base",
+            version=__version__,
+            summary="Cumulative learning (MLN-CLA) and zero-shot queries over one knowledge base",
+            description=_DESCRIPTION,
+            lifespan=self.lifespan,
+            responses=_ERRORS,
+        )
+        app.state.pool = self.pool  # for monitoring: its workers' ids
+        # Outermost last: the Host and token checks come before CORS and before any body.
+        app.add_middleware(BodyLimit, limit=self.options.max_body_bytes)
+        if self.options.cors_origins:
+            app.add_middleware(
+                CORSMiddleware,
+                allow_origins=list(self.options.cors_origins),
+                allow_methods=["GET", "POST"],
+                allow_headers=["Authorization", "Content-Type"],
+            )
+        app.add_middleware(
+            Guard, token=self.options.token, allowed_hosts=self.options.allowed_hosts
+        )
+        add_error_handlers(app)
+        self.add_step_routes(app)
+        self.add_query_routes(app)
+        self.add_knowledge_routes(app)
+        self.add_history_routes(app)
+        return app
+
+    def add_step_routes(self, app: FastAPI) -> None:
+        """The writers: ``POST /steps`` and ``POST /undo``."""
+        kb, pool, options, writer = self.kb, self.pool, self.options, self.writer
+
+        @app.post(
+            "/steps",
+            status_code=201,
+            openapi_extra=_body(LearnRequest),
+            response_model_exclude_unset=True,
+        )
+        async def learn(http: Request, report: _Detail = "summary") -> StepResponse:
+            """One learning step (a transaction): new evidence, new formulas, or both.
+            Returns the step's report, with the ``step`` it became and the ``base`` it was
+            computed on; ``report=full`` adds every formula's weights and counts before
+            and after. A step that runs out of time (``timeout``) or whose client goes
+            away is stopped and stores nothing."""
+            async with Call(http, "learning step", pool, options) as call:
+                request = await call.decode(LearnRequest)
+                call.ask_for(request.timeout)
+                if request.evidence is None and request.formulas is None:
+                    raise ServiceInputError(
+                        "a learning step needs evidence, formulas or both",
+                        hint='send {"evidence": [...]} and/or {"formulas": "..."}',
+                    )
+                async with call.holding(writer):
+                    data: dict[str, Any] = await call.run(LearnTask(request))
+            return StepResponse.model_validate(_report_body(data, full=report == "full"))
+
+        @app.post("/undo", status_code=201, openapi_extra=_body(UndoRequest))
+        async def undo(http: Request) -> UndoResponse:
+            """Restore the state after step ``to``, as a new step (history is never
+            rewritten)."""
+            async with Call(http, "undo", pool, options) as call:
+                request = await call.decode(UndoRequest)
+                async with call.holding(writer):
+                    number = await to_thread.run_sync(
+                        lambda: kb.undo(request.to, base=request.base)
+                    )
+            return UndoResponse(step=number, to=request.to)
+
+    def add_query_routes(self, app: FastAPI) -> None:
+        """The readers that compute: ``POST /query``."""
+        kb, pool, options, answers = self.kb, self.pool, self.options, self.answers
+
+        @app.post("/query", openapi_extra=_body(QueryRequest))
+        async def query(http: Request) -> QueryResponse:
+            """Marginals of the query predicates given the evidence (exact where
+            possible), with how they were computed (``convergence``) and optional
+            explanations (which ground formulas pull each atom up or down). A query that
+            runs out of time (``timeout``) or whose client goes away is stopped."""
+            async with Call(http, "query", pool, options) as call:
+                request = await call.decode(QueryRequest)
+                call.ask_for(request.timeout)
+                step = kb.step
+                text = evidence_text(request.evidence, request.evidence_name)
+                key = (step, text, request.evidence_name, *_query_key(request))
+                task = QueryTask(step, request, options.grounding())
+                # Sampling without a seed gives a new answer each time: never kept, never
+                # awaited.
+                deterministic = request.seed is not None or request.method in ("auto", "exact")
+                return await answers.answer(
+                    key, call, lambda: call.run(task), deterministic=deterministic
+                )
+
+    def add_knowledge_routes(self, app: FastAPI) -> None:
+        """What the knowledge base holds: ``/knowledge``, a category's triplets,
+        ``/export``."""
+        kb = self.kb
+
+        @app.get("/knowledge")
+        def knowledge(step: int | None = Query(None, ge=0, le=MAX_INTEGER)) -> KnowledgeSummary:
+            """Predicates, domains and categories (their templates and triplet counts)."""
+            number, current = kb.snapshot(step)
+            return KnowledgeSummary(
+                step=number,
+                strategy=kb.config.strategy,
+                predicates=[format_declaration(p) for p in current.signature.predicates],
+                domains={d.name: list(d.constants) for d in current.signature.domains},
+                categories=[
+                    CategoryInfo(
+                        index=c.index,
+                        domains=sorted(c.domains),
+                        templates=[
+                            format_formula(t.formula) + ("." if t.hard else "") for t in c.templates
+                        ],
+                        triplets=len(c.triplets),
+                    )
+                    for c in current.categories
+                ],
+            )
+
+        @app.get("/knowledge/categories/{index}/triplets")
+        def triplets(
+            index: int,
+            step: int | None = Query(None, ge=0, le=MAX_INTEGER),
+            offset: int = Query(0, ge=0, le=MAX_INTEGER),
+            limit: int = Query(100, ge=1, le=10_000),
+        ) -> TripletPage:
+            """One category's triplets (formula, weight w, evidence count z), a page at a
+            time."""
+            number, current = kb.snapshot(step)
+            if index not in {c.index for c in current.categories}:
+                valid = ", ".join(str(c.index) for c in current.categories)
+                raise ServiceNotFoundError(
+                    f"no knowledge category {index} at step {number}",
+                    hint=f"valid categories: {valid}",
+                )
+            category = current.category(index)
+            mln, keys = current.to_mln([index])
+            page = slice(offset, offset + limit)
+            rows = [
+                TripletBody(
+                    formula=format_formula(f.formula),
+                    weight=category.triplets[key].weight,
+                    count=category.triplets[key].count,
+                )
+                for key, f in zip(keys[page], mln.formulas[page], strict=True)
+            ]
+            return TripletPage(
+                step=number, category=index, total=len(keys), offset=offset, triplets=rows
+            )
+
+        @app.get("/export", response_model=None)
+        def export(
+            format: Literal["mln", "json"] = "mln",
+            step: int | None = Query(None, ge=0, le=MAX_INTEGER),
+        ) -> PlainTextResponse | dict[str, Any]:
+            """The knowledge as an expanded ``.mln`` (as ``mlncla kb export``) or as JSON."""
+            _, current = kb.snapshot(step)
+            if format == "json":
+                return knowledge_to_json(current)
+            return PlainTextResponse(format_mln(current.to_mln()[0], expand=True))
+
+    def add_history_routes(self, app: FastAPI) -> None:
+        """The steps so far and liveness: ``/history``, ``/health``."""
+        kb = self.kb
+
+        @app.get("/health")
+        async def health() -> Health:
+            """Liveness, the version and the knowledge base's last step (answered on the
+            event loop, at once, whatever the workers are computing)."""
+            return Health(
+                status="ok", version=__version__, knowledge_base=str(kb.path), step=kb.step
+            )
+
+        @app.get("/history")
+        def history(
+            offset: int = Query(0, ge=0, le=MAX_INTEGER),
+            limit: int = Query(100, ge=1, le=10_000),
+            report: _Detail = "summary",
+        ) -> HistoryPage:
+            """The steps from number ``offset`` on: kind, base step, input hashes, report."""
+            entries = kb.history(offset, limit)
+            return HistoryPage(
+                last=kb.step,
+                steps=[
+                    StepEntry(
+                        number=e.number,
+                        created=e.created,
+                        kind=e.kind,
+                        base=e.base,
+                        inputs=e.inputs,
+                        report=e.report if report == "full" else _summary(e.report),
+                    )
+                    for e in entries
+                ],
+            )
+
+
 def create_app(path: str | Path, options: ServiceOptions | None = None) -> FastAPI:
     """The service over the knowledge base at ``path`` (opened now, closed at shutdown).
 
@@ -105,233 +333,7 @@ def create_app(path: str | Path, options: ServiceOptions | None = None) -> FastA
     KnowledgeBaseError
         If there is no knowledge base at ``path``.
     """
-    options = options or ServiceOptions()
-    kb = KnowledgeBase.open(path, options=options.store)
-    pool = WorkerPool(kb.path, size=options.worker_count, store=options.store)
-    writer = asyncio.Lock()  # one step at a time from this server
-    answers = Answers(options.query_cache)
-
-    @asynccontextmanager
-    async def lifespan(_: FastAPI) -> AsyncIterator[None]:
-        try:
-            await pool.start()  # before the first request: it does not wait for imports
-            try:
-                yield
-            finally:
-                await pool.close()
-        finally:
-            kb.close()
-
-    app = FastAPI(
-        title="mlncla knowledge base",
-        version=__version__,
-        summary="Cumulative learning (MLN-CLA) and zero-shot queries over one knowledge base",
-        description=_DESCRIPTION,
-        lifespan=lifespan,
-        responses=_ERRORS,
-    )
-    app.state.pool = pool  # for monitoring: its workers' ids
-    # Outermost last: the Host and token checks come before CORS and before any body.
-    app.add_middleware(BodyLimit, limit=options.max_body_bytes)
-    if options.cors_origins:
-        app.add_middleware(
-            CORSMiddleware,
-            allow_origins=list(options.cors_origins),
-            allow_methods=["GET", "POST"],
-            allow_headers=["Authorization", "Content-Type"],
-        )
-    app.add_middleware(Guard, token=options.token, allowed_hosts=options.allowed_hosts)
-
-    @app.exception_handler(MlnclaError)
-    async def mlncla_error(_: Request, error: MlnclaError) -> JSONResponse:
-        return JSONResponse(error_body(error), status_code=status_of(error))
-
-    @app.exception_handler(WorkerReplyError)
-    async def worker_error(_: Request, error: WorkerReplyError) -> JSONResponse:
-        return JSONResponse(error.body, status_code=error.status)
-
-    @app.exception_handler(ClientGoneError)
-    async def client_gone(request: Request, _: ClientGoneError) -> Response:
-        log.info("%s %s cancelled: the client went away", request.method, request.url.path)
-        return Response(status_code=499)  # no one reads it
-
-    @app.exception_handler(StarletteHTTPException)
-    async def http_error(_: Request, error: StarletteHTTPException) -> JSONResponse:
-        if isinstance(error.detail, dict):
-            return JSONResponse(error.detail, status_code=error.status_code)
-        body = error_body(MlnclaError(str(error.detail)))
-        body["error"] = "HTTPError"
-        return JSONResponse(body, status_code=error.status_code, headers=error.headers)
-
-    @app.exception_handler(WorkerInternalError)
-    @app.exception_handler(Exception)
-    async def internal_error(_: Request, error: Exception) -> JSONResponse:
-        if isinstance(error, WorkerInternalError):
-            description = str(error)  # the worker's traceback is logged already
-        else:
-            log.error("internal error", exc_info=error)
-            description = f"{type(error).__name__}: {error}"
-        body = error_body(
-            MlnclaError(
-                f"internal error: {description}",
-                hint="this is a bug in mlncla, not in the request; the server log has the "
-                "traceback (please report it). A step is stored whole or not at all: "
-                "GET /history shows whether it was",
-            )
-        )
-        body["error"] = "InternalError"
-        return JSONResponse(body, status_code=500)
-
-    @app.exception_handler(RequestValidationError)
-    async def validation_error(_: Request, error: RequestValidationError) -> JSONResponse:
-        problems = [f"{'.'.join(str(p) for p in e['loc'])}: {e['msg']}" for e in error.errors()[:5]]
-        body = error_body(
-            ServiceInputError(
-                "the request does not match the schema: " + "; ".join(problems),
-                hint="see the request schemas at /docs",
-            )
-        )
-        return JSONResponse(body, status_code=422)
-
-    @app.get("/health")
-    async def health() -> Health:
-        """Liveness, the version and the knowledge base's last step (answered on the
-        event loop, at once, whatever the workers are computing)."""
-        return Health(status="ok", version=__version__, knowledge_base=str(kb.path), step=kb.step)
-
-    @app.post("/steps", status_code=201, openapi_extra=_body(LearnRequest))
-    async def learn(http: Request, report: _Detail = "summary") -> dict[str, Any]:
-        """One learning step (a transaction): new evidence, new formulas, or both. Returns
-        the step's report, with the ``step`` it became and the ``base`` it was computed on;
-        ``report=full`` adds every formula's weights and counts before and after. A step
-        that runs out of time (``timeout``) or whose client goes away is stopped and
-        stores nothing."""
-        async with Call(http, "learning step", pool, options) as call:
-            request = await call.decode(LearnRequest)
-            call.ask_for(request.timeout)
-            if request.evidence is None and request.formulas is None:
-                raise ServiceInputError(
-                    "a learning step needs evidence, formulas or both",
-                    hint='send {"evidence": [...]} and/or {"formulas": "..."}',
-                )
-            async with call.holding(writer):
-                data: dict[str, Any] = await call.run(LearnTask(request))
-        return data if report == "full" else _summary(data)
-
-    @app.post("/query", openapi_extra=_body(QueryRequest))
-    async def query(http: Request) -> QueryResponse:
-        """Marginals of the query predicates given the evidence (exact where possible),
-        with optional explanations (which ground formulas pull each atom up or down).
-        A query that runs out of time (``timeout``) or whose client goes away is stopped."""
-        async with Call(http, "query", pool, options) as call:
-            request = await call.decode(QueryRequest)
-            call.ask_for(request.timeout)
-            step = kb.step
-            text = evidence_text(request.evidence, request.evidence_name)
-            key = (step, text, request.evidence_name, *_query_key(request))
-            task = QueryTask(step, request, options.grounding())
-            # Sampling without a seed gives a new answer each time: never kept, never awaited.
-            deterministic = request.seed is not None or request.method in ("auto", "exact")
-            return await answers.answer(
-                key, call, lambda: call.run(task), deterministic=deterministic
-            )
-
-    @app.post("/undo", status_code=201, openapi_extra=_body(UndoRequest))
-    async def undo(http: Request) -> UndoResponse:
-        """Restore the state after step ``to``, as a new step (history is never rewritten)."""
-        async with Call(http, "undo", pool, options) as call:
-            request = await call.decode(UndoRequest)
-            async with call.holding(writer):
-                number = await to_thread.run_sync(lambda: kb.undo(request.to, base=request.base))
-        return UndoResponse(step=number, to=request.to)
-
-    @app.get("/knowledge")
-    def knowledge(step: int | None = Query(None, ge=0, le=MAX_INTEGER)) -> KnowledgeSummary:
-        """Predicates, domains and categories (their templates and triplet counts)."""
-        number, current = kb.snapshot(step)
-        return KnowledgeSummary(
-            step=number,
-            strategy=kb.config.strategy,
-            predicates=[format_declaration(p) for p in current.signature.predicates],
-            domains={d.name: list(d.constants) for d in current.signature.domains},
-            categories=[
-                CategoryInfo(
-                    index=c.index,
-                    domains=sorted(c.domains),
-                    templates=[
-                        format_formula(t.formula) + ("." if t.hard else "") for t in c.templates
-                    ],
-                    triplets=len(c.triplets),
-                )
-                for c in current.categories
-            ],
-        )
-
-    @app.get("/knowledge/categories/{index}/triplets")
-    def triplets(
-        index: int,
-        step: int | None = Query(None, ge=0, le=MAX_INTEGER),
-        offset: int = Query(0, ge=0, le=MAX_INTEGER),
-        limit: int = Query(100, ge=1, le=10_000),
-    ) -> TripletPage:
-        """One category's triplets (formula, weight w, evidence count z), a page at a time."""
-        number, current = kb.snapshot(step)
-        if index not in {c.index for c in current.categories}:
-            valid = ", ".join(str(c.index) for c in current.categories)
-            raise ServiceNotFoundError(
-                f"no knowledge category {index} at step {number}",
-                hint=f"valid categories: {valid}",
-            )
-        category = current.category(index)
-        mln, keys = current.to_mln([index])
-        rows = [
-            TripletBody(
-                formula=format_formula(f.formula),
-                weight=category.triplets[key].weight,
-                count=category.triplets[key].count,
-            )
-            for key, f in zip(
-                keys[offset : offset + limit], mln.formulas[offset : offset + limit], strict=True
-            )
-        ]
-        return TripletPage(
-            step=number, category=index, total=len(keys), offset=offset, triplets=rows
-        )
-
-    @app.get("/history")
-    def history(
-        offset: int = Query(0, ge=0, le=MAX_INTEGER),
-        limit: int = Query(100, ge=1, le=10_000),
-        report: _Detail = "summary",
-    ) -> HistoryPage:
-        """The steps from number ``offset`` on: kind, base step, input hashes, report."""
-        entries = kb.history(offset, limit)
-        return HistoryPage(
-            last=kb.step,
-            steps=[
-                StepEntry(
-                    number=e.number,
-                    created=e.created,
-                    kind=e.kind,
-                    base=e.base,
-                    inputs=e.inputs,
-                    report=e.report if report == "full" else _summary(e.report),
-                )
-                for e in entries
-            ],
-        )
-
-    @app.get("/export", response_model=None)
-    def export(
-        format: Literal["mln", "json"] = "mln", step: int | None = Query(None, ge=0, le=MAX_INTEGER)
-    ) -> PlainTextResponse | dict[str, Any]:
-        """The knowledge as an expanded ``.mln`` (as ``mlncla kb export``) or as JSON."""
-        _, current = kb.snapshot(step)
-        if format == "json":
-            return knowledge_to_json(current)
-        return PlainTextResponse(format_mln(current.to_mln()[0], expand=True))
-
-    return app
+    return KnowledgeService(path, options).app()
 
 
 _Detail = Literal["summary", "full"]
@@ -349,6 +351,15 @@ def _summary(report: dict[str, Any]) -> dict[str, Any]:
     summary = {k: v for k, v in report.items() if k != "formulas"}
     summary["formulas_kept"] = kept_counts(report["formulas"])
     return summary
+
+
+def _report_body(report: dict[str, Any], *, full: bool) -> dict[str, Any]:
+    """A step's report as the ``/steps`` response: counted by what the strategy kept,
+    with every formula's row only if ``full``."""
+    body = _summary(report)
+    if full and "formulas" in report:
+        body["formulas"] = report["formulas"]
+    return body
 
 
 def _query_key(request: QueryRequest) -> tuple[Any, ...]:

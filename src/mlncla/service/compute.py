@@ -6,11 +6,15 @@ from __future__ import annotations
 import time
 from typing import Any
 
+import numpy as np
+
 from mlncla.grounding import GroundingOptions
-from mlncla.inference import explain
+from mlncla.inference import Diagnostics, explain
+from mlncla.inference.convergence import RHAT_LIMIT
 from mlncla.knowledge import CumulativeLearner
 from mlncla.service.inputs import parse_evidence
 from mlncla.service.schemas import (
+    Convergence,
     ExplanationBody,
     ExplanationTerm,
     QueryRequest,
@@ -52,6 +56,23 @@ def compute_query(
         explanations=explanations,
         wall_time=time.perf_counter() - started,
         warnings=list(result.diagnostics.warnings),
+        convergence=_convergence(result.diagnostics),
+    )
+
+
+def _convergence(diagnostics: Diagnostics) -> Convergence:
+    """The convergence figures of :meth:`Diagnostics.to_json`, typed."""
+    rhat = diagnostics.rhat[np.isfinite(diagnostics.rhat)]
+    ess = diagnostics.effective_samples[np.isfinite(diagnostics.effective_samples)]
+    max_rhat = float(rhat.max()) if len(rhat) else None
+    return Convergence(
+        exact_components=diagnostics.exact_components,
+        sampled_components=diagnostics.sampled_components,
+        samples=diagnostics.samples,
+        chains=diagnostics.chains,
+        max_rhat=max_rhat,
+        min_effective_samples=float(ess.min()) if len(ess) else None,
+        converged=max_rhat is None or max_rhat <= RHAT_LIMIT,
     )
 
 

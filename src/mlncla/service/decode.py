@@ -14,10 +14,12 @@ objects (building them took up to 2 s for 4 MiB) is refused as soon as that is c
 
 from __future__ import annotations
 
+import difflib
 import json
 import re
 import types
 import typing
+from collections.abc import Mapping, Sequence
 from typing import Any, TypeVar
 
 from pydantic import BaseModel, ValidationError
@@ -84,17 +86,17 @@ def decode_body(model: type[Model], body: bytes, max_errors: int = MAX_ERRORS) -
         raise _schema_error([problem], max_errors)
     problems = _shape_problems(model, data, max_errors)
     if problems:
-        raise _schema_error(problems, max_errors)
+        unknown = [key for key in data if key not in model.model_fields][:max_errors]
+        raise _schema_error(problems, max_errors, hints=_field_hints(model, unknown))
     try:
         return model.model_validate(data)
     except ValidationError as error:
+        errors = error.errors(include_url=False)[:max_errors]
         raise _schema_error(
-            [
-                f"body.{'.'.join(str(p) for p in e['loc'])}: {e['msg']}"
-                for e in error.errors(include_url=False)[:max_errors]
-            ],
+            [f"body.{'.'.join(str(p) for p in e['loc'])}: {e['msg']}" for e in errors],
             max_errors,
             more=error.error_count() > max_errors,
+            hints=[h for e in errors if (h := suggestion(e)) is not None],
         ) from None
 
 
@@ -164,10 +166,43 @@ def _kind(value: Any) -> str:
     )
 
 
-def _schema_error(problems: list[str], limit: int, *, more: bool = False) -> RequestSchemaError:
+def _field_hints(model: type[BaseModel], unknown: list[str]) -> list[str]:
+    """``methd: did you mean 'method'?`` for each unknown field close to a known one."""
+    hints = []
+    for key in unknown:
+        guess = difflib.get_close_matches(key, list(model.model_fields), n=1)
+        if guess:
+            hints.append(f"{key}: did you mean {guess[0]!r}?")
+    return hints
+
+
+def suggestion(error: Mapping[str, Any]) -> str | None:
+    """``did you mean 'mcsat'?`` for a pydantic error on a value outside a ``Literal``
+    (the allowed values are in its context), else None.
+
+    >>> suggestion({"type": "literal_error", "loc": ("method",), "input": "mc-sat",
+    ...             "ctx": {"expected": "'auto', 'exact', 'mcsat', 'gibbs' or 'map'"}})
+    "method: did you mean 'mcsat'?"
+    """
+    if error.get("type") not in ("literal_error", "enum") or not isinstance(
+        error.get("input"), str
+    ):
+        return None
+    allowed = re.findall(r"'([^']*)'", str(error.get("ctx", {}).get("expected", "")))
+    guess = difflib.get_close_matches(error["input"], allowed, n=1)
+    if not guess:
+        return None
+    where = ".".join(str(p) for p in error.get("loc", ()) if p != "body")
+    return f"{where}: did you mean {guess[0]!r}?"
+
+
+def _schema_error(
+    problems: list[str], limit: int, *, more: bool = False, hints: Sequence[str] = ()
+) -> RequestSchemaError:
     text = "; ".join(problems[:limit])
     if more or len(problems) > limit:
         text += "; and more (only the first are listed)"
     return RequestSchemaError(
-        "the request does not match the schema: " + text, hint="see the request schemas at /docs"
+        "the request does not match the schema: " + text,
+        hint="; ".join([*hints, "see the request schemas at /docs"]),
     )

@@ -8,15 +8,19 @@ from pydantic import AfterValidator, BaseModel, ConfigDict, Field
 
 __all__ = [
     "CategoryInfo",
+    "Convergence",
     "ErrorBody",
     "ExplanationBody",
+    "FormulaChangeBody",
     "Health",
     "HistoryPage",
     "KnowledgeSummary",
     "LearnRequest",
     "QueryRequest",
     "QueryResponse",
+    "StepElements",
     "StepEntry",
+    "StepResponse",
     "TripletBody",
     "TripletPage",
     "UndoRequest",
@@ -110,6 +114,23 @@ class ExplanationBody(BaseModel):
     text: str
 
 
+class Convergence(BaseModel):
+    """How the marginals were computed, and how well sampled ones converged."""
+
+    exact_components: int = Field(description="components solved exactly")
+    sampled_components: int = Field(description="components solved by sampling")
+    samples: int = Field(description="samples drawn over all chains (0: none sampled)")
+    chains: int
+    max_rhat: float | None = Field(
+        description="the largest split-R-hat of a sampled marginal (None: nothing sampled); "
+        "above 1.1 the chains disagree"
+    )
+    min_effective_samples: float | None = Field(
+        description="the smallest effective sample size of a sampled marginal"
+    )
+    converged: bool = Field(description="every sampled marginal has split-R-hat <= 1.1")
+
+
 class QueryResponse(BaseModel):
     step: int = Field(description="the knowledge base step that answered")
     method: str
@@ -124,6 +145,58 @@ class QueryResponse(BaseModel):
         default_factory=list,
         description="assumptions taken (e.g. objects without a property atom) and sampling "
         "problems",
+    )
+    convergence: Convergence | None = Field(
+        default=None, description="exact and sampled components, R-hat, effective samples"
+    )
+
+
+class StepElements(BaseModel):
+    """A step's predicates, domains, constants (per domain) and formulas."""
+
+    predicates: list[str]
+    domains: list[str]
+    constants: dict[str, list[str]]
+    formulas: list[str]
+
+
+class FormulaChangeBody(BaseModel):
+    """What the step did to one formula's triplet (w, z)."""
+
+    formula: str
+    category: int
+    weight_before: float | None = Field(description="None: a new formula")
+    count_before: float | None
+    weight_trained: float | None = Field(description="None: not trained in this step")
+    count_step: float | None
+    weight_after: float
+    count_after: float
+    kept: str = Field(description="old, new, blend, added (a new formula) or untrained")
+
+
+class StepResponse(BaseModel):
+    """A learning step's report (:class:`mlncla.knowledge.StepReport`)."""
+
+    step: int = Field(description="the number the step was stored as")
+    base: int | None = Field(description="the step it was computed on")
+    mode: Literal["weights", "structure", "none"]
+    known: StepElements
+    unknown: StepElements
+    known_fraction: float
+    categories_touched: list[int]
+    categories_created: list[int]
+    categories_merged: list[tuple[int, int]] = Field(description="(merged away, into)")
+    methods: dict[str, str] = Field(description="per touched category: how it was trained")
+    categories_untrained: list[int] = []
+    clauses_added: list[str] = []
+    declarations_changed: list[str] = []
+    wall_time: float
+    inputs: dict[str, str] = Field(default_factory=dict, description="name -> sha256")
+    formulas_kept: dict[str, int] = Field(
+        default_factory=dict, description="how many formulas the strategy kept in each way"
+    )
+    formulas: list[FormulaChangeBody] | None = Field(
+        default=None, description="every formula's weights and counts (report=full only)"
     )
 
 
