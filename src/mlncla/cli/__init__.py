@@ -9,6 +9,7 @@ import sys
 from collections.abc import Sequence
 
 from mlncla.cli.commands import COMMANDS
+from mlncla.cli.flags import UsageError, check_flags
 from mlncla.errors import ConvergenceError, MlnclaError
 from mlncla.version import __version__
 
@@ -48,8 +49,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     try:
         # (building a command's parser may already say that an optional extra is missing)
-        args = build_parser(_command(argv)).parse_args(argv)
+        command = _command(argv)
+        parser = build_parser(command)
+        if command:
+            check_flags(parser, command, argv)
+        args = parser.parse_args(argv)
         status: int = args.run(args)
+    except UsageError as error:
+        # (argparse's own usage errors exit with 2 too)
+        print(f"error: {error}", file=sys.stderr)
+        return 2
     except ConvergenceError as error:
         # (its own status: the input was fine, the answer is not trustworthy)
         print(f"error: {error}", file=sys.stderr)

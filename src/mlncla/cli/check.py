@@ -25,8 +25,10 @@ def register(commands: Any) -> None:
         "other, and summarise domains, predicates, formulas and evidence. Exit status 1 "
         "with a positioned message on bad input.",
     )
-    parser.add_argument("model", type=Path, metavar="MODEL.mln")
-    parser.add_argument("databases", type=Path, nargs="*", metavar="DB")
+    parser.add_argument("model", type=Path, metavar="MODEL.mln", help="the model to check")
+    parser.add_argument(
+        "databases", type=Path, nargs="*", metavar="DB", help="evidence to check against it"
+    )
     parser.add_argument(
         "-q",
         "--query",
@@ -34,7 +36,9 @@ def register(commands: Any) -> None:
         metavar="PRED[,PRED]",
         help="query predicates (open world, as in inference)",
     )
-    parser.add_argument("--format", choices=("text", "json"), default="text")
+    parser.add_argument(
+        "--format", choices=("text", "json"), default="text", help="text (default) or json"
+    )
     parser.set_defaults(run=run)
 
 

@@ -41,9 +41,14 @@ def register(commands: Any) -> None:
     sub = parser.add_subparsers(dest="experiment", metavar="EXPERIMENT", required=True)
     for name in EXPERIMENTS:
         run = sub.add_parser(name, help=f"the {name} experiment")
-        run.add_argument("--preset", choices=("paper", "quick", "smoke"), default="quick")
+        run.add_argument(
+            "--preset",
+            choices=("paper", "quick", "smoke"),
+            default="quick",
+            help="paper: the paper's runs; quick (default): fewer; smoke: a few seconds",
+        )
         run.add_argument("--runs", type=int, default=None, help="override the preset's runs")
-        run.add_argument("--seed", type=int, default=0)
+        run.add_argument("--seed", type=int, default=0, help="the first run's seed (default 0)")
         run.add_argument(
             "--count-mode",
             choices=COUNT_MODES,
@@ -75,7 +80,13 @@ def register(commands: Any) -> None:
             default="pooled",
             help="pooled ROC AUC over all test pairs (the paper's) or the mean per-affordance AUC",
         )
-        run.add_argument("--affordances", type=int, choices=(15, 14), default=15)
+        run.add_argument(
+            "--affordances",
+            type=int,
+            choices=(15, 14),
+            default=15,
+            help="the label source's 15 affordances (default), or the paper's 14 (no LookThrough)",
+        )
         run.add_argument(
             "--strategies",
             type=_names,
@@ -104,13 +115,24 @@ def register(commands: Any) -> None:
         run.add_argument(
             "--scheduler", default=None, metavar="ADDRESS", help="run on a Dask cluster"
         )
-        run.add_argument("--out", type=Path, default=Path("results") / name, metavar="DIR")
+        run.add_argument(
+            "--out",
+            type=Path,
+            default=Path("results") / name,
+            metavar="DIR",
+            help="where results and figures go (default %(default)s)",
+        )
         run.set_defaults(run=_run, name=name)
     for name in STUDIES:
         study = sub.add_parser(name, help=f"the {name} study (docs/results.md)")
-        study.add_argument("--preset", choices=tuple(STUDY_PRESETS[name]), default="quick")
+        study.add_argument(
+            "--preset",
+            choices=tuple(STUDY_PRESETS[name]),
+            default="quick",
+            help="how many runs and settings (default quick)",
+        )
         study.add_argument("--runs", type=int, default=None, help="override the preset's runs")
-        study.add_argument("--seed", type=int, default=0)
+        study.add_argument("--seed", type=int, default=0, help="the first run's seed (default 0)")
         study.add_argument(
             "--strategies",
             type=_names,
@@ -125,15 +147,26 @@ def register(commands: Any) -> None:
             metavar="MODE[,MODE]",
             help="training modes each strategy runs in (default: the preset's)",
         )
-        study.add_argument("--metric", choices=METRICS, default="pooled")
+        study.add_argument(
+            "--metric",
+            choices=METRICS,
+            default="pooled",
+            help="pooled ROC AUC over all test pairs (the paper's) or the mean per-affordance AUC",
+        )
         study.add_argument("--jobs", type=int, default=1, help="parallel processes (joblib)")
         study.add_argument(
             "--scheduler", default=None, metavar="ADDRESS", help="run on a Dask cluster"
         )
-        study.add_argument("--out", type=Path, default=Path("results") / name, metavar="DIR")
+        study.add_argument(
+            "--out",
+            type=Path,
+            default=Path("results") / name,
+            metavar="DIR",
+            help="where results and figures go (default %(default)s)",
+        )
         study.set_defaults(run=_study, name=name)
     plot = sub.add_parser("plot", help="redraw the figures of saved results")
-    plot.add_argument("folder", type=Path, metavar="DIR")
+    plot.add_argument("folder", type=Path, metavar="DIR", help="a folder of saved results")
     plot.set_defaults(run=_plot)
 
 

@@ -18,6 +18,7 @@ from mlncla.cli.commands import HELP
 from mlncla.cli.options import (
     add_atom_limit,
     add_model_arguments,
+    add_option,
     add_world_arguments,
     check_output,
     model_path,
@@ -29,7 +30,7 @@ from mlncla.errors import ConvergenceError, SemanticError
 from mlncla.grounding import GroundingOptions
 from mlncla.inference import explain, infer
 from mlncla.inference.assumptions import check_world_options
-from mlncla.inference.engine import METHODS, InferenceOptions
+from mlncla.inference.engine import InferenceOptions
 from mlncla.syntax import load_evidence, load_mln
 from mlncla.syntax.query import parse_query
 
@@ -67,7 +68,14 @@ def register(commands: Any) -> None:
         "'Smokes,Cancer(Anna),Friends(Anna,x)'",
     )
     add_world_arguments(parser, alchemy_names=True)
-    parser.add_argument("--method", default="auto", choices=METHODS)
+    add_option(
+        parser,
+        "--method",
+        owner=InferenceOptions,
+        name="method",
+        help="auto (default: exact where the component is small enough, else sampled), "
+        "exact, mcsat, gibbs or map (the most probable world, MaxWalkSAT)",
+    )
     for flag, method in (("-ms", "mcsat"), ("-p", "gibbs"), ("-a", "map")):
         parser.add_argument(
             flag,
@@ -82,45 +90,94 @@ def register(commands: Any) -> None:
         action="store_true",
         help="--method map, writing only the atoms true in the MAP state (Alchemy's -m)",
     )
-    parser.add_argument(
+    add_option(
+        parser,
         "--samples",
         "-maxSteps",
+        owner=InferenceOptions,
+        name="samples",
         type=int,
-        default=1000,
-        help="samples over all chains (MC-SAT, Gibbs)",
+        metavar="N",
+        help="samples over all chains (MC-SAT, Gibbs; default %(default)s)",
     )
-    parser.add_argument("--chains", type=int, default=4, help="independent chains (default 4)")
-    parser.add_argument("--burn-in", type=int, default=100)
-    parser.add_argument("--seed", "-seed", type=int, default=None)
-    parser.add_argument(
+    add_option(
+        parser,
+        "--chains",
+        owner=InferenceOptions,
+        name="chains",
+        type=int,
+        metavar="N",
+        help="independent chains (default %(default)s)",
+    )
+    add_option(
+        parser,
+        "--burn-in",
+        owner=InferenceOptions,
+        name="burn_in",
+        type=int,
+        metavar="N",
+        help="samples of each chain dropped before counting (default %(default)s)",
+    )
+    add_option(
+        parser,
+        "--seed",
+        "-seed",
+        owner=InferenceOptions,
+        name="seed",
+        type=int,
+        metavar="N",
+        help="random seed: the same seed gives the same samples (default: a fresh one)",
+    )
+    add_option(
+        parser,
         "--exact-max-atoms",
+        owner=InferenceOptions,
+        name="exact_max_atoms",
         type=int,
-        default=20,
-        help="enumerate components with at most this many unknown atoms (default 20)",
+        metavar="N",
+        help="enumerate components with at most this many unknown atoms (default %(default)s)",
     )
-    parser.add_argument(
+    add_option(
+        parser,
         "--exact-max-table",
+        owner=InferenceOptions,
+        name="exact_max_table",
         type=int,
-        default=InferenceOptions().exact_max_table,
         metavar="N",
         help="solve larger components exactly by variable elimination when no table of "
         "it exceeds N entries (default %(default)s; 0: sample them)",
     )
-    parser.add_argument(
+    add_option(
+        parser,
         "--max-ground-literals",
+        owner=GroundingOptions,
+        name="max_literals",
         type=int,
-        default=GroundingOptions().max_literals,
         metavar="N",
         help="refuse to ground more than about N literals (default %(default)s); the "
         "estimate follows the evidence",
     )
     add_atom_limit(parser)
     parser.add_argument(
-        "-o", "-r", "--output", type=Path, default=None, metavar="OUT", help="(Alchemy's -r)"
+        "-o",
+        "-r",
+        "--output",
+        type=Path,
+        default=None,
+        metavar="OUT",
+        help="write the answer to OUT instead of stdout (Alchemy's -r)",
     )
-    parser.add_argument("--format", choices=("result", "json"), default="result")
     parser.add_argument(
+        "--format",
+        choices=("result", "json"),
+        default="result",
+        help="result: Alchemy's .result lines (default); json: marginals and diagnostics",
+    )
+    add_option(
+        parser,
         "--strict",
+        owner=InferenceOptions,
+        name="strict",
         action="store_true",
         help="a sampled component that has not converged is an error (exit status 3; with "
         "--format json, a JSON error on stdout) instead of a warning",

@@ -11,6 +11,7 @@ from typing import Any
 from mlncla.cli.commands import HELP
 from mlncla.cli.options import (
     add_atom_limit,
+    add_option,
     add_world_arguments,
     check_output,
     predicate_list,
@@ -19,7 +20,7 @@ from mlncla.cli.options import (
 )
 from mlncla.grounding import GroundingOptions
 from mlncla.inference import explain
-from mlncla.knowledge import COUNT_MODES, PRIOR_MEANS, STRATEGIES, TRAINING_MODES, LearnerConfig
+from mlncla.knowledge import LearnerConfig
 from mlncla.knowledge.functional import declare_functional
 from mlncla.store import KnowledgeBase, StoreOptions, Verification, knowledge_to_json, verify_file
 from mlncla.syntax import load_database, load_mln
@@ -42,58 +43,94 @@ def register(commands: Any) -> None:
     sub = kb.add_subparsers(dest="kb_command", metavar="ACTION", required=True)
 
     init = sub.add_parser("init", help="create a knowledge base from an MLN")
-    init.add_argument("kb", type=Path, metavar="KB")
-    init.add_argument("--mln", type=Path, required=True, metavar="MODEL.mln")
-    init.add_argument("--strategy", default="balanced", choices=STRATEGIES.names())
-    init.add_argument("--query", type=predicate_list, default=[], metavar="PRED[,PRED]")
-    init.add_argument("--count-mode", default="predicate", choices=COUNT_MODES)
+    init.add_argument("kb", type=Path, metavar="KB", help="the knowledge base file to create")
     init.add_argument(
+        "--mln", type=Path, required=True, metavar="MODEL.mln", help="the initial model"
+    )
+    learner = init.add_argument_group("how its steps learn (stored with the knowledge base)")
+    add_option(
+        learner,
+        "--strategy",
+        owner=LearnerConfig,
+        name="strategy",
+        help="how a trained weight is merged with the stored one (default %(default)s)",
+    )
+    add_option(
+        learner,
+        "--query",
+        owner=LearnerConfig,
+        name="query",
+        type=predicate_list,
+        metavar="PRED[,PRED]",
+        help="query predicates: categories with one are trained discriminatively on them",
+    )
+    add_option(
+        learner,
+        "--count-mode",
+        owner=LearnerConfig,
+        name="count_mode",
+        help="evidence count z: predicate (the paper's, default) or literal",
+    )
+    add_option(
+        learner,
         "--structure-threshold",
+        owner=LearnerConfig,
+        name="structure_threshold",
         type=_threshold,
-        default=1.0,
         metavar="F|none",
-        help="structure-learn when this fraction of a step's elements is known (default 1.0)",
+        help="structure-learn when this fraction of a step's elements is known "
+        "(default %(default)s)",
     )
-    init.add_argument(
+    add_option(
+        learner,
         "--structure-min-atoms",
+        owner=LearnerConfig,
+        name="structure_min_atoms",
         type=int,
-        default=50,
         metavar="N",
-        help="structure-learn only on steps of at least N ground atoms (default 50)",
+        help="structure-learn only on steps of at least N ground atoms (default %(default)s)",
     )
-    init.add_argument(
+    add_option(
+        learner,
         "--structure-max-scored",
+        owner=LearnerConfig,
+        name="structure_max_scored",
         type=int,
-        default=20_000,
         metavar="N",
-        help="candidate clauses a structure step may score (default 20000; 0: no limit)",
+        help="candidate clauses a structure step may score (default %(default)s; 0: no limit)",
     )
-    init.add_argument(
+    add_option(
+        learner,
         "--prior-mean",
-        default="stored",
-        choices=PRIOR_MEANS,
+        owner=LearnerConfig,
+        name="prior_mean",
         help="centre each formula's training prior on its stored weight (default, as Alchemy's "
         "learnwts on a category written out with its weights) or on zero",
     )
-    init.add_argument(
+    add_option(
+        learner,
         "--prior-stdev",
+        owner=LearnerConfig,
+        name="prior_stdev",
         type=float,
-        default=None,
         metavar="S",
         help="training prior stdev (default 2 discriminative, 100 generative)",
     )
-    init.add_argument(
+    add_option(
+        learner,
         "--unit-clauses",
+        owner=LearnerConfig,
+        name="unit_clauses",
         action=argparse.BooleanOptionalAction,
-        default=False,
         help="train a unit clause per query predicate in each category, as Alchemy's "
         "learnwts does (default: off: each category then learns the base rate on its own and "
         "the query sums them, which costs calibration; see docs/results.md)",
     )
-    init.add_argument(
+    add_option(
+        learner,
         "--training",
-        default=None,
-        choices=TRAINING_MODES,
+        owner=LearnerConfig,
+        name="training",
         help="how a step trains the categories it touches: category (each alone, the paper's), "
         "joint (together, the others fixed) or online (a few AdaGrad steps); default: the "
         "strategy's own (laplace, laplace-full: joint; online: online; the others: category)",
@@ -117,49 +154,116 @@ def register(commands: Any) -> None:
     init.set_defaults(run=_init)
 
     learn = sub.add_parser("learn", help="one learning step: new formulas, evidence or both")
-    learn.add_argument("kb", type=Path, metavar="KB")
-    learn.add_argument("--mln", type=Path, default=None, metavar="NEW.mln")
-    learn.add_argument("--db", type=Path, action="append", default=[], metavar="STEP.db")
-    learn.add_argument("--format", choices=("text", "json"), default="text")
+    learn.add_argument("kb", type=Path, metavar="KB", help="the knowledge base")
     learn.add_argument(
-        "--wait",
-        type=_seconds,
+        "--mln",
+        type=Path,
         default=None,
+        metavar="NEW.mln",
+        help="new formulas (and declarations), read against the knowledge base's declarations",
+    )
+    learn.add_argument(
+        "--db",
+        type=Path,
+        action="append",
+        default=[],
+        metavar="STEP.db",
+        help="the step's evidence (repeatable)",
+    )
+    learn.add_argument(
+        "--format",
+        choices=("text", "json"),
+        default="text",
+        help="text: one summary line (default); json: the whole step report",
+    )
+    add_option(
+        learn,
+        "--wait",
+        owner=StoreOptions,
+        name="timeout",
+        type=_seconds,
         metavar="SECONDS",
-        help="wait up to SECONDS for another writer's lock on a busy KB (default 30; 0: fail "
-        "at once)",
+        help="wait up to SECONDS for another writer's lock on a busy KB (default %(default)s; "
+        "0: fail at once)",
     )
     learn.set_defaults(run=_learn)
 
     query = sub.add_parser("query", help="marginals of query predicates given evidence")
-    query.add_argument("kb", type=Path, metavar="KB")
-    query.add_argument("-e", "--evidence", type=Path, action="append", required=True)
-    query.add_argument("-q", "--query", type=predicate_list, default=None, metavar="PRED[,PRED]")
-    query.add_argument("--explain", action="append", default=[], metavar="ATOM")
+    query.add_argument("kb", type=Path, metavar="KB", help="the knowledge base")
+    query.add_argument(
+        "-e",
+        "--evidence",
+        type=Path,
+        action="append",
+        required=True,
+        metavar="EV.db",
+        help="the evidence: what is known of the objects asked about (repeatable)",
+    )
+    query.add_argument(
+        "-q",
+        "--query",
+        type=predicate_list,
+        default=None,
+        metavar="PRED[,PRED]",
+        help="query predicates (default: the knowledge base's)",
+    )
+    query.add_argument(
+        "--explain",
+        action="append",
+        default=[],
+        metavar="ATOM",
+        help="explain one atom's probability, e.g. 'HasAffordance(Mug, Grasp)' (repeatable)",
+    )
     add_world_arguments(query)
-    query.add_argument("-o", "--output", type=Path, default=None)
+    query.add_argument(
+        "-o",
+        "--output",
+        type=Path,
+        default=None,
+        metavar="OUT",
+        help="write the answer to OUT instead of stdout",
+    )
     add_atom_limit(query)
-    query.add_argument("--format", choices=("result", "json"), default="result")
+    query.add_argument(
+        "--format",
+        choices=("result", "json"),
+        default="result",
+        help="result: Alchemy's .result lines (default); json: marginals and diagnostics",
+    )
     query.set_defaults(run=_query)
 
     show = sub.add_parser("show", help="categories, domain sets and triplets (w, z)")
-    show.add_argument("kb", type=Path, metavar="KB")
-    show.add_argument("--format", choices=("text", "json"), default="text")
+    show.add_argument("kb", type=Path, metavar="KB", help="the knowledge base")
+    show.add_argument(
+        "--format",
+        choices=("text", "json"),
+        default="text",
+        help="text (default) or json (the whole Knowledge List)",
+    )
     show.set_defaults(run=_show)
 
     history = sub.add_parser("history", help="the steps so far")
-    history.add_argument("kb", type=Path, metavar="KB")
+    history.add_argument("kb", type=Path, metavar="KB", help="the knowledge base")
     history.set_defaults(run=_history)
 
     undo = sub.add_parser("undo", help="go back to the state after step N")
-    undo.add_argument("kb", type=Path, metavar="KB")
-    undo.add_argument("--to", type=int, required=True, metavar="N")
+    undo.add_argument("kb", type=Path, metavar="KB", help="the knowledge base")
+    undo.add_argument(
+        "--to", type=int, required=True, metavar="N", help="the step whose state to restore"
+    )
     undo.set_defaults(run=_undo)
 
     export = sub.add_parser("export", help="write the knowledge as an .mln (or JSON)")
-    export.add_argument("kb", type=Path, metavar="KB")
-    export.add_argument("-o", "--output", type=Path, required=True)
-    export.add_argument("--format", choices=("mln", "json"), default="mln")
+    export.add_argument("kb", type=Path, metavar="KB", help="the knowledge base")
+    export.add_argument(
+        "-o", "--output", type=Path, required=True, metavar="OUT", help="the file to write"
+    )
+    export.add_argument(
+        "--format",
+        choices=("mln", "json"),
+        default="mln",
+        help="mln: every formula with its weight, '+' templates expanded (default); json",
+    )
     export.set_defaults(run=_export)
 
     _register_verify(sub)
@@ -202,7 +306,7 @@ def _init(args: argparse.Namespace) -> int:
 
 
 def _learn(args: argparse.Namespace) -> int:
-    options = StoreOptions() if args.wait is None else StoreOptions(timeout=args.wait)
+    options = StoreOptions(timeout=args.wait)
     with KnowledgeBase.open(args.kb, options=options) as kb:
         signature = kb.knowledge().signature
         mln = load_mln(args.mln, signature=signature) if args.mln is not None else None
@@ -332,8 +436,10 @@ def _register_verify(sub: Any) -> None:
         "it decodes and that its knowledge rebuilds from the snapshots and deltas. Exit "
         "status 0 only if all is sound, 1 if anything is damaged.",
     )
-    verify.add_argument("kb", type=Path, metavar="KB")
-    verify.add_argument("--format", choices=("text", "json"), default="text")
+    verify.add_argument("kb", type=Path, metavar="KB", help="the knowledge base")
+    verify.add_argument(
+        "--format", choices=("text", "json"), default="text", help="text (default) or json"
+    )
     verify.set_defaults(run=_verify)
 
 

@@ -14,8 +14,8 @@ from typing import Any
 
 from mlncla.cli.commands import HELP
 from mlncla.cli.options import (
-    add_atom_limit,
     add_model_arguments,
+    add_option,
     check_output,
     model_path,
     path_list,
@@ -23,8 +23,8 @@ from mlncla.cli.options import (
     writing,
 )
 from mlncla.cli.progress import progress_bar
-from mlncla.learning import OPTIMIZERS, PRIOR_MEANS, learn_weights
-from mlncla.learning.options import METHODS as LEARNING_METHODS
+from mlncla.learning import PRIOR_MEANS, learn_weights
+from mlncla.learning.options import LearningOptions
 from mlncla.syntax import format_mln, load_database, load_mln, save_mln
 
 __all__ = ["register"]
@@ -49,7 +49,14 @@ def register(commands: Any) -> None:
         metavar="TRAIN.db[,TRAIN.db]",
         help="training databases, comma-separated or repeated",
     )
-    parser.add_argument("--method", choices=LEARNING_METHODS, default="discriminative")
+    add_option(
+        parser,
+        "--method",
+        owner=LearningOptions,
+        name="method",
+        help="discriminative (default: the conditional likelihood of the query predicates) "
+        "or generative (the pseudo-likelihood of all)",
+    )
     for flag, method in (("-d", "discriminative"), ("-g", "generative")):
         parser.add_argument(
             flag,
@@ -68,22 +75,42 @@ def register(commands: Any) -> None:
         metavar="PRED[,PRED]",
         help="the predicates to predict (Alchemy's non-evidence predicates, -ne)",
     )
-    parser.add_argument("--optimizer", choices=OPTIMIZERS.names(), default=None)
-    parser.add_argument(
+    add_option(
+        parser,
+        "--optimizer",
+        owner=LearningOptions,
+        name="optimizer",
+        help="default: scaled conjugate gradient (discriminative, as Alchemy), L-BFGS-B "
+        "(generative)",
+    )
+    add_option(
+        parser,
         "--prior-stdev",
         "-priorStdDev",
+        owner=LearningOptions,
+        name="prior_stdev",
         type=float,
-        default=None,
+        metavar="S",
         help="Gaussian prior stdev (default 2 discriminative, 100 generative)",
     )
-    parser.add_argument(
+    add_option(
+        parser,
         "--prior-mean",
+        owner=LearningOptions,
+        name="prior_mean",
         choices=PRIOR_MEANS,
-        default="input",
         help="centre each formula's prior on its weight in MODEL.mln (default, as Alchemy's "
         "learnwts; 0 for formulas written without a weight) or on zero",
     )
-    parser.add_argument("--max-iterations", type=int, default=1000)
+    add_option(
+        parser,
+        "--max-iterations",
+        owner=LearningOptions,
+        name="max_iterations",
+        type=int,
+        metavar="N",
+        help="optimizer iterations at most (default %(default)s)",
+    )
     parser.add_argument(
         "--add-unit-clauses",
         action="store_true",
@@ -96,22 +123,43 @@ def register(commands: Any) -> None:
         action="store_false",
         help="add no unit clause (mlncla's default)",
     )
-    parser.add_argument(
+    add_option(
+        parser,
         "--multiple-databases",
         "-multipleDatabases",
+        owner=LearningOptions,
+        name="separate_databases",
         action="store_true",
         help="each -t file is its own world (no shared constants)",
     )
-    add_atom_limit(parser)
-    parser.add_argument(
-        "--blas-threads",
+    add_option(
+        parser,
+        "--max-ground-atoms",
+        owner=LearningOptions,
+        name="max_ground_atoms",
         type=int,
-        default=1,
+        metavar="N",
+        help="refuse a training world of more than N ground atoms (default %(default)s), "
+        "checked before it is allocated",
+    )
+    add_option(
+        parser,
+        "--blas-threads",
+        owner=LearningOptions,
+        name="blas_threads",
+        type=int,
         metavar="N",
         help="threads BLAS may use while learning (default 1: the matrices are small and more "
         "threads only spin; 0: as BLAS is configured, e.g. by OPENBLAS_NUM_THREADS)",
     )
-    parser.add_argument("-o", "--output", type=Path, default=None, metavar="LEARNED.mln")
+    parser.add_argument(
+        "-o",
+        "--output",
+        type=Path,
+        default=None,
+        metavar="LEARNED.mln",
+        help="write the learned MLN here (default: stdout)",
+    )
     parser.set_defaults(run=run)
 
 

@@ -9,9 +9,9 @@ from pathlib import Path
 from typing import Any
 
 from mlncla.cli.commands import HELP
-from mlncla.cli.options import check_output, predicate_list, writing
+from mlncla.cli.options import add_option, check_output, option_default, predicate_list, writing
 from mlncla.cli.progress import progress_bar
-from mlncla.structure import StructureResult, learn_structure
+from mlncla.structure import StructureOptions, StructureResult, learn_structure
 from mlncla.syntax import format_mln, load_database, load_mln, save_mln
 
 __all__ = ["register"]
@@ -29,32 +29,48 @@ def register(commands: Any) -> None:
         "--discriminative -q P scores '+' templates by the held-out conditional "
         "log-likelihood of P given the evidence instead.",
     )
-    parser.add_argument("model", type=Path, metavar="MODEL.mln")
+    parser.add_argument("model", type=Path, metavar="MODEL.mln", help="the initial model")
     parser.add_argument(
-        "-t", "--train", type=Path, action="append", required=True, metavar="TRAIN.db"
-    )
-    parser.add_argument("-o", "--output", type=Path, default=None, metavar="OUT.mln")
-    parser.add_argument("--beam-size", type=int, default=5, metavar="N", help="(default 5)")
-    parser.add_argument(
-        "--penalty", type=float, default=0.01, metavar="P", help="per literal (default 0.01)"
-    )
-    parser.add_argument(
-        "--max-vars", type=int, default=6, metavar="N", help="per clause (default 6)"
+        "-t",
+        "--train",
+        type=Path,
+        action="append",
+        required=True,
+        metavar="TRAIN.db",
+        help="a training database (repeatable)",
     )
     parser.add_argument(
-        "--max-literals", type=int, default=6, metavar="N", help="per clause (default 6)"
-    )
-    parser.add_argument(
-        "--min-weight",
-        type=float,
-        default=0.01,
-        metavar="W",
-        help="drop clauses with a smaller |weight| (default 0.01)",
-    )
-    parser.add_argument(
-        "--max-clauses",
-        type=int,
+        "-o",
+        "--output",
+        type=Path,
         default=None,
+        metavar="OUT.mln",
+        help="write the learned MLN here (default: stdout)",
+    )
+    for flags, name, kind, metavar, text in (
+        (("--beam-size",), "beam_size", int, "N", "clauses kept per search step"),
+        (("--penalty",), "penalty", float, "P", "score penalty per literal"),
+        (("--max-vars",), "max_variables", int, "N", "variables per clause at most"),
+        (("--max-literals",), "max_literals", int, "N", "literals per clause at most"),
+        (("--min-weight",), "min_weight", float, "W", "drop clauses with a smaller |weight|"),
+        (("--folds",), "folds", int, "K", "held-out folds (--discriminative)"),
+        (("--seed",), "seed", int, "N", "shuffles the folds"),
+    ):
+        add_option(
+            parser,
+            *flags,
+            owner=StructureOptions,
+            name=name,
+            type=kind,
+            metavar=metavar,
+            help=f"{text} (default %(default)s)",
+        )
+    add_option(
+        parser,
+        "--max-clauses",
+        owner=StructureOptions,
+        name="max_clauses",
+        type=int,
         metavar="N",
         help="stop after N clauses (default: when no clause improves the score)",
     )
@@ -76,7 +92,9 @@ def register(commands: Any) -> None:
     )
     parser.add_argument(
         "--no-constants",
-        action="store_true",
+        dest="constants",
+        action="store_false",
+        default=option_default(StructureOptions, "constants"),
         help="never put constants of declared domains into clauses",
     )
     parser.add_argument(
@@ -84,22 +102,21 @@ def register(commands: Any) -> None:
         action="store_true",
         help="each -t file is its own world (no shared constants)",
     )
-    parser.add_argument(
+    add_option(
+        parser,
         "--discriminative",
+        owner=StructureOptions,
+        name="discriminative",
         action="store_true",
         help="score clauses by the held-out conditional log-likelihood of the -q predicates "
         "given the evidence, with '+' template candidates (one query literal each)",
     )
-    parser.add_argument(
-        "--folds", type=int, default=5, metavar="K", help="held-out folds (default 5)"
-    )
-    parser.add_argument(
-        "--seed", type=int, default=0, metavar="N", help="shuffles the folds (default 0)"
-    )
-    parser.add_argument(
+    add_option(
+        parser,
         "--max-scored",
+        owner=StructureOptions,
+        name="max_scored",
         type=int,
-        default=None,
         metavar="N",
         help="stop searching once N candidates are scored (default: no limit)",
     )
@@ -123,7 +140,7 @@ def run(args: argparse.Namespace) -> int:
             max_literals=args.max_literals,
             min_weight=args.min_weight,
             max_clauses=args.max_clauses,
-            constants=not args.no_constants,
+            constants=args.constants,
             separate_databases=args.multiple_databases,
             discriminative=args.discriminative,
             folds=args.folds,

@@ -8,22 +8,67 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import dataclasses
 import os
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 from mlncla.errors import MlnclaError, OutputFileError, SemanticError
-from mlncla.model.evidence import MAX_GROUND_ATOMS
+from mlncla.grounding import GroundingOptions
+from mlncla.options import OneOf, rules_of
 
 __all__ = [
     "add_atom_limit",
+    "add_option",
     "check_output",
     "model_path",
+    "option_default",
     "path_list",
     "predicate_list",
     "write_output",
     "writing",
 ]
+
+
+def option_default(owner: type, name: str) -> Any:
+    """The default of field ``name`` of the options class ``owner``.
+
+    >>> option_default(GroundingOptions, "merge_formulas")
+    False
+    """
+    for field in dataclasses.fields(owner):
+        if field.name == name:
+            if field.default_factory is not dataclasses.MISSING:
+                return field.default_factory()
+            return field.default
+    raise KeyError(f"{owner.__name__} has no option {name!r}")
+
+
+def add_option(
+    parser: argparse.ArgumentParser | argparse._ArgumentGroup,
+    *flags: str,
+    owner: type,
+    name: str,
+    help: str,
+    **settings: Any,
+) -> argparse.Action:
+    """An argument for option ``name`` of ``owner`` (an options class): its default,
+    and its choices where the option's rule is :class:`~mlncla.options.OneOf`, are read
+    from there, so the CLI cannot drift from the library. ``help`` may say
+    ``%(default)s``. The action remembers its source (``action.option_source``), which
+    the tests compare.
+    """
+    default = option_default(owner, name)
+    rule = rules_of(owner).get(name)
+    takes_value = settings.get("action") not in ("store_true", "store_false", "store_const")
+    if isinstance(rule, OneOf) and takes_value and "choices" not in settings:
+        settings["choices"] = [v for v in rule.values if v is not None]
+    if isinstance(default, tuple):
+        default = list(default)  # (extended by action="extend")
+    action = parser.add_argument(*flags, default=default, help=help, **settings)
+    action.option_source = (owner, name)  # type: ignore[attr-defined]
+    return action
 
 
 def predicate_list(text: str) -> list[str]:
@@ -38,7 +83,9 @@ def path_list(text: str) -> list[Path]:
 
 def add_model_arguments(parser: argparse.ArgumentParser) -> None:
     """``MODEL.mln``, or Alchemy's ``-i MODEL.mln`` (read back by :func:`model_path`)."""
-    parser.add_argument("model", type=Path, nargs="?", metavar="MODEL.mln")
+    parser.add_argument(
+        "model", type=Path, nargs="?", metavar="MODEL.mln", help="the model (Alchemy's .mln)"
+    )
     parser.add_argument(
         "-i",
         "--input",
@@ -93,10 +140,12 @@ def add_world_arguments(parser: argparse.ArgumentParser, *, alchemy_names: bool 
 
 def add_atom_limit(parser: argparse.ArgumentParser) -> None:
     """``--max-ground-atoms N`` (read as ``args.max_ground_atoms``)."""
-    parser.add_argument(
+    add_option(
+        parser,
         "--max-ground-atoms",
+        owner=GroundingOptions,
+        name="max_atoms",
         type=int,
-        default=MAX_GROUND_ATOMS,
         metavar="N",
         help="refuse a table of more than N ground atoms (every atom of every predicate; "
         "default %(default)s), checked before it is allocated",

@@ -41,9 +41,13 @@ def register(commands: Any) -> None:
         "not list are false (closed world, as Alchemy's evaluation); atoms it marks "
         "unknown ('?') are left out.",
     )
-    parser.add_argument("result", type=Path, metavar="RESULT")
-    parser.add_argument("truth", type=Path, metavar="TRUTH.db")
-    parser.add_argument("--format", choices=("text", "json"), default="text")
+    parser.add_argument(
+        "result", type=Path, metavar="RESULT", help="an Alchemy .result file of marginals"
+    )
+    parser.add_argument("truth", type=Path, metavar="TRUTH.db", help="the true atoms (a .db file)")
+    parser.add_argument(
+        "--format", choices=("text", "json"), default="text", help="text (default) or json"
+    )
     parser.set_defaults(run=run)
 
 

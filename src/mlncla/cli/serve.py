@@ -13,12 +13,18 @@ from typing import Any
 
 from mlncla.cli.commands import HELP
 from mlncla.cli.extras import require
+from mlncla.cli.options import add_option
 from mlncla.errors import MlnclaError
 
 __all__ = ["register"]
 
 
 def register(commands: Any) -> None:
+    # The defaults are ServiceOptions' own: reading them needs the service extra.
+    require("fastapi", "uvicorn", "pydantic", extra="serve", command="mlncla serve")
+    from mlncla.service import ServiceOptions
+    from mlncla.store import StoreOptions
+
     serve = commands.add_parser(
         "serve",
         help=HELP["serve"],
@@ -27,80 +33,36 @@ def register(commands: Any) -> None:
         "consistent snapshot. Binds to loopback unless --host says otherwise (then a token "
         "is required). Queries and steps run in worker processes, each within a time limit.",
     )
-    serve.add_argument("kb", type=Path, metavar="KB")
+    serve.add_argument("kb", type=Path, metavar="KB", help="the knowledge base to serve")
     serve.add_argument("--host", default="127.0.0.1", help="address to bind (default loopback)")
     serve.add_argument("--port", type=int, default=8000, help="port (default 8000; 0: any free)")
-    serve.add_argument(
-        "--max-body",
-        type=int,
-        default=8 * 2**20,
-        metavar="BYTES",
-        help="largest request body accepted (default 8 MiB)",
-    )
-    serve.add_argument(
-        "--retries",
-        type=int,
-        default=3,
-        metavar="N",
-        help="recompute a step overtaken by another writer up to N times (default 3)",
-    )
-    serve.add_argument(
-        "--query-cache",
-        type=int,
-        default=256,
-        metavar="N",
-        help="remember N exact answers per step (the same question is computed once; 0: off)",
-    )
-    serve.add_argument(
-        "--workers",
-        type=int,
-        default=None,
-        metavar="N",
-        help="worker processes computing queries and steps (default: one per core)",
-    )
-    serve.add_argument(
-        "--query-timeout",
-        type=float,
-        default=30.0,
-        metavar="SECONDS",
-        help="time limit of a query (default 30; a request may ask for its own 'timeout')",
-    )
-    serve.add_argument(
-        "--step-timeout",
-        type=float,
-        default=300.0,
-        metavar="SECONDS",
-        help="time limit of a learning step (default 300)",
-    )
-    serve.add_argument(
-        "--max-timeout",
-        type=float,
-        default=3600.0,
-        metavar="SECONDS",
-        help="the largest 'timeout' a request may ask for (default 3600)",
-    )
-    serve.add_argument(
-        "--max-ground-literals",
-        type=int,
-        default=None,
-        metavar="N",
-        help="grounding budget of one query (default as 'mlncla infer')",
-    )
-    serve.add_argument(
-        "--max-ground-atoms",
-        type=int,
-        default=None,
-        metavar="N",
-        help="largest table of ground atoms of one query (default as 'mlncla infer')",
-    )
-    serve.add_argument(
-        "--shutdown-timeout",
-        type=float,
-        default=5.0,
-        metavar="SECONDS",
-        help="on Ctrl-C or SIGTERM, wait this long for requests in flight, then stop them "
-        "(default 5; a stopped step stores nothing)",
-    )
+    for flags, owner, name, kind, metavar, text in (
+        (("--max-body",), ServiceOptions, "max_body_bytes", int, "BYTES",
+         "largest request body accepted (default %(default)s)"),
+        (("--retries",), StoreOptions, "retries", int, "N",
+         "recompute a step overtaken by another writer up to N times (default %(default)s)"),
+        (("--query-cache",), ServiceOptions, "query_cache", int, "N",
+         "remember N exact answers per step (the same question is computed once; 0: off; "
+         "default %(default)s)"),
+        (("--workers",), ServiceOptions, "workers", int, "N",
+         "worker processes computing queries and steps (default: one per core)"),
+        (("--query-timeout",), ServiceOptions, "query_timeout", float, "SECONDS",
+         "time limit of a query (default %(default)s; a request may ask for its own "
+         "'timeout')"),
+        (("--step-timeout",), ServiceOptions, "step_timeout", float, "SECONDS",
+         "time limit of a learning step (default %(default)s)"),
+        (("--max-timeout",), ServiceOptions, "max_timeout", float, "SECONDS",
+         "the largest 'timeout' a request may ask for (default %(default)s)"),
+        (("--max-ground-literals",), ServiceOptions, "max_ground_literals", int, "N",
+         "grounding budget of one query (default %(default)s, as 'mlncla infer')"),
+        (("--max-ground-atoms",), ServiceOptions, "max_ground_atoms", int, "N",
+         "largest table of ground atoms of one query (default %(default)s, as 'mlncla "
+         "infer')"),
+        (("--shutdown-timeout",), ServiceOptions, "shutdown_timeout", float, "SECONDS",
+         "on Ctrl-C or SIGTERM, wait this long for requests in flight, then stop them "
+         "(default %(default)s; a stopped step stores nothing)"),
+    ):  # fmt: skip
+        add_option(serve, *flags, owner=owner, name=name, type=kind, metavar=metavar, help=text)
     serve.add_argument(
         "--token-file",
         type=Path,
@@ -128,7 +90,10 @@ def register(commands: Any) -> None:
         "--ssl-keyfile", type=Path, metavar="FILE", help="the certificate's private key"
     )
     serve.add_argument(
-        "--log-level", default="info", choices=("critical", "error", "warning", "info", "debug")
+        "--log-level",
+        default="info",
+        choices=("critical", "error", "warning", "info", "debug"),
+        help="what the server logs (default %(default)s)",
     )
     serve.set_defaults(run=_serve)
 
@@ -140,11 +105,6 @@ def _serve(args: argparse.Namespace) -> int:
     from mlncla.service.server import TLS
     from mlncla.store import StoreOptions
 
-    limits = {
-        name: value
-        for name in ("max_ground_literals", "max_ground_atoms")
-        if (value := getattr(args, name)) is not None
-    }
     options = ServiceOptions(
         max_body_bytes=args.max_body,
         query_cache=args.query_cache,
@@ -157,7 +117,8 @@ def _serve(args: argparse.Namespace) -> int:
         allowed_hosts=tuple(args.allowed_host),
         cors_origins=tuple(args.cors_origin),
         store=StoreOptions(retries=args.retries),
-        **limits,
+        max_ground_literals=args.max_ground_literals,
+        max_ground_atoms=args.max_ground_atoms,
     )
     tls = None
     if args.ssl_certfile is not None:

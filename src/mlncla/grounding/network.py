@@ -31,6 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from mlncla.grounding.merge import FactorArrays
 from mlncla.model.evidence import AtomIndex
 from mlncla.model.mln import MLN
 
@@ -39,22 +40,55 @@ __all__ = ["GroundNetwork"]
 
 @dataclass(frozen=True, eq=False)
 class GroundNetwork:
+    """The undecided factors (:class:`FactorArrays`, the CSR layout above) with the
+    evidence they were grounded against, the blocks and the per-formula counts of the
+    factors evidence decided. The factor arrays are read through properties of the same
+    names (``network.literal_atom``)."""
+
     mln: MLN
     index: AtomIndex
     evidence: NDArray[np.int8]
-    factor_formula: NDArray[np.int64]
-    factor_multiplicity: NDArray[np.float64]
-    factor_clause_ptr: NDArray[np.int64]
-    clause_literal_ptr: NDArray[np.int64]
-    literal_atom: NDArray[np.int64]
-    literal_positive: NDArray[np.bool_]
+    factors: FactorArrays
     block_ptr: NDArray[np.int64]
     block_atoms: NDArray[np.int64]
     true_counts: NDArray[np.float64]
     false_counts: NDArray[np.float64]
-    factor_term_ptr: NDArray[np.int64] | None = None
-    term_formula: NDArray[np.int64] | None = None
-    term_multiplicity: NDArray[np.float64] | None = None
+
+    @property
+    def factor_formula(self) -> NDArray[np.int64]:
+        return self.factors.factor_formula
+
+    @property
+    def factor_multiplicity(self) -> NDArray[np.float64]:
+        return self.factors.factor_multiplicity
+
+    @property
+    def factor_clause_ptr(self) -> NDArray[np.int64]:
+        return self.factors.factor_clause_ptr
+
+    @property
+    def clause_literal_ptr(self) -> NDArray[np.int64]:
+        return self.factors.clause_literal_ptr
+
+    @property
+    def literal_atom(self) -> NDArray[np.int64]:
+        return self.factors.literal_atom
+
+    @property
+    def literal_positive(self) -> NDArray[np.bool_]:
+        return self.factors.literal_positive
+
+    @property
+    def factor_term_ptr(self) -> NDArray[np.int64] | None:
+        return self.factors.factor_term_ptr
+
+    @property
+    def term_formula(self) -> NDArray[np.int64] | None:
+        return self.factors.term_formula
+
+    @property
+    def term_multiplicity(self) -> NDArray[np.float64] | None:
+        return self.factors.term_multiplicity
 
     @property
     def merged_formulas(self) -> bool:
