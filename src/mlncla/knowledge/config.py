@@ -121,6 +121,7 @@ class LearnerConfig:
 
     @property
     def strategy_object(self) -> Strategy:
+        """The registered :class:`Strategy` named by ``strategy``."""
         return STRATEGIES.get(self.strategy)
 
     @property

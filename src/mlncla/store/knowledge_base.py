@@ -232,6 +232,7 @@ class KnowledgeBase(StepWriting):
         return kb
 
     def close(self) -> None:
+        """Close this thread's and the other threads' connections (``with`` does it)."""
         self._connections.close()
 
     def __enter__(self) -> KnowledgeBase:
