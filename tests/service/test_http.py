@@ -183,7 +183,7 @@ def test_requests_the_service_refuses(small_service: Service) -> None:
         "/query", json={"evidence": ["IsA(Cup, Container)"], "explain": ["IsA(Cup,Container)"]}
     )
     assert bad_explain.status_code == 400
-    assert bad_explain.json()["error"] == "InferenceError"
+    assert bad_explain.json()["error"] == "NotQueriedError"  # an InferenceError
     unknown = client.post("/query", json={"evidence": ["IsA(Cup, Container)"], "query": ["Nope"]})
     assert unknown.status_code == 400, unknown.text
     assert client.get("/health").json()["step"] == 0
