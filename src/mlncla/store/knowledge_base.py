@@ -31,25 +31,23 @@ import json
 import logging
 import threading
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from dataclasses import asdict, replace
 from pathlib import Path
 from typing import Any
 
 from mlncla.errors import MlnclaError
-from mlncla.inference import InferenceResult
-from mlncla.inference.explain import Explanation
 from mlncla.knowledge.config import LearnerConfig
 from mlncla.knowledge.cumulative import CumulativeLearner, StepEvidence, step_inputs
 from mlncla.knowledge.knowledge_list import KnowledgeList
 from mlncla.knowledge.learner import learning_step
 from mlncla.knowledge.report import StepReport
-from mlncla.model.evidence import Evidence
 from mlncla.model.mln import MLN
 from mlncla.options import OptionError
 from mlncla.store.connections import Connections, StoreHooks, StoreOptions
 from mlncla.store.errors import KnowledgeBaseError, damaged
 from mlncla.store.history import HistoryEntry, digest
+from mlncla.store.reading import StepReading
 from mlncla.store.rows import (
     INSERT,
     StoredStep,
@@ -68,17 +66,16 @@ from mlncla.store.schema import (
 )
 from mlncla.store.serialize import knowledge_to_json
 from mlncla.store.writing import StepWriting, last_step, now
-from mlncla.syntax import format_mln, parse_mln, save_mln
+from mlncla.syntax import parse_mln
 
 __all__ = ["SCHEMA_VERSION", "HistoryEntry", "KnowledgeBase", "digest"]
 
 log = logging.getLogger(__name__)
 
 _CACHED_STEPS = 4
-_CACHED_LEARNERS = 2  # steps whose learner (and its query MLN) queries reuse
 
 
-class KnowledgeBase(StepWriting):
+class KnowledgeBase(StepReading, StepWriting):
     """A knowledge base on disk. Create with :meth:`create`, open with :meth:`open`.
 
     The same ``learn`` / ``query`` / ``explain`` as :class:`CumulativeLearner`, each step
@@ -314,26 +311,6 @@ class KnowledgeBase(StepWriting):
             while len(self._cache) > _CACHED_STEPS:
                 del self._cache[min(self._cache)]
 
-    def learner(self, step: int | None = None) -> CumulativeLearner:
-        """A :class:`CumulativeLearner` over the knowledge after ``step`` (default: the
-        last step), kept for the next queries of that step.
-
-        Raises
-        ------
-        KnowledgeBaseError
-            There is no step ``step``.
-        """
-        number, knowledge = self.snapshot(step)
-        with self._lock:
-            learner = self._learners.get(number)
-        if learner is None or learner.knowledge is not knowledge:
-            learner = CumulativeLearner(knowledge, self.config)
-            with self._lock:
-                self._learners[number] = learner
-                while len(self._learners) > _CACHED_LEARNERS:
-                    del self._learners[min(self._learners)]
-        return learner
-
     def history(self, offset: int = 0, limit: int | None = None) -> list[HistoryEntry]:
         """The steps in order, from step ``offset``, at most ``limit`` of them."""
         with self._connections.guard("reading the history"):
@@ -415,81 +392,6 @@ class KnowledgeBase(StepWriting):
 
         number, stored_base, _ = self._append("learn", hashes, compute, base)
         return replace(made[-1], step=number, base=stored_base)
-
-    def query(
-        self,
-        evidence: Evidence | StepEvidence,
-        *,
-        query: Sequence[str] | None = None,
-        step: int | None = None,
-        **options: Any,
-    ) -> InferenceResult:
-        """Marginals of the query predicates given ``evidence``, from the knowledge after
-        ``step`` (default: the last step): the arguments of
-        :meth:`CumulativeLearner.query <mlncla.knowledge.CumulativeLearner.query>`.
-
-        The result's ``diagnostics`` say how each answer was computed and, for sampled
-        components, how well the chains converged (``rhat``, ``effective_samples``).
-
-        Raises
-        ------
-        OptionError
-            A bare string where a sequence is expected.
-        UndeclaredPredicateError, SemanticError
-            An unknown predicate (with the closest name), or a bad world assumption.
-        KnowledgeBaseError
-            There is no step ``step``.
-        """
-        return self.learner(step).query(evidence, query=query, **options)
-
-    def explain(
-        self,
-        evidence: Evidence | StepEvidence,
-        atom: str,
-        *,
-        query: Sequence[str] | None = None,
-        step: int | None = None,
-        **options: Any,
-    ) -> Explanation:
-        """Why ``atom`` (spaced in any way) has its probability given ``evidence``: the
-        ground formulas that pull it up or down. The other arguments are :meth:`query`'s.
-
-        Raises
-        ------
-        InferenceError
-            ``atom`` is not a query atom of the answer (with the closest ones).
-        """
-        return self.learner(step).explain(evidence, atom, query=query, **options)
-
-    def export(
-        self, path: str | Path | None = None, *, format: str = "mln", step: int | None = None
-    ) -> str:
-        """The knowledge after ``step`` (default: the last) as ``.mln`` text, every
-        ``+`` template expanded and weighted (which Alchemy reads), or as JSON
-        (``format="json"``); written to ``path`` too if one is given.
-
-        Raises
-        ------
-        OptionError
-            ``format`` is neither ``"mln"`` nor ``"json"``.
-        OSError
-            ``path`` cannot be written.
-        """
-        if format not in ("mln", "json"):
-            raise OptionError(
-                f"format must be one of 'mln', 'json', got {format!r}",
-                hint="export(format='mln') or export(format='json')",
-            )
-        knowledge = self.knowledge(step)
-        if format == "json":
-            text = json.dumps(knowledge_to_json(knowledge), indent=2) + "\n"
-            if path is not None:
-                Path(path).write_text(text, encoding="utf-8")
-            return text
-        mln = knowledge.to_mln()[0]
-        if path is not None:
-            save_mln(mln, path)  # (which also keeps its parse for the next load_mln)
-        return format_mln(mln, expand=True)
 
     def undo(self, to: int, *, base: int | None = None) -> int:
         """Restore the state after step ``to`` (recorded as a new step); returns its number.
