@@ -59,22 +59,14 @@ class LearnTask:
 
 Task = DecodeTask | QueryTask | LearnTask
 
-_LEARNERS = 2  # steps whose learner (and query model) a worker keeps
-
 
 class _State:
     def __init__(self, kb: KnowledgeBase) -> None:
         self.kb = kb
-        self.learners: dict[int, CumulativeLearner] = {}
 
     def learner(self, step: int) -> CumulativeLearner:
-        learner = self.learners.get(step)
-        if learner is None:
-            _, knowledge = self.kb.snapshot(step)
-            learner = self.learners[step] = CumulativeLearner(knowledge, self.kb.config)
-            while len(self.learners) > _LEARNERS:
-                del self.learners[min(self.learners)]
-        return learner
+        # The knowledge base keeps the last steps' learners (and their query models).
+        return self.kb.learner(step)
 
 
 def run_task(state: _State, task: Task) -> Reply:
