@@ -9,6 +9,7 @@ theme:
 nav:
   - Home: index.md
   - Command line: cli.md
+  - Python API: python-api.md
   - Alchemy compatibility: alchemy.md
   - Knowledge base: knowledge-base.md
   - Service and dashboard: service.md

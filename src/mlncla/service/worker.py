@@ -69,22 +69,14 @@ class ReadTask:
 
 Task = DecodeTask | QueryTask | LearnTask | ReadTask
 
-_LEARNERS = 2  # steps whose learner (and query model) a worker keeps
-
 
 class _State:
     def __init__(self, kb: KnowledgeBase) -> None:
         self.kb = kb
-        self.learners: dict[int, CumulativeLearner] = {}
 
     def learner(self, step: int) -> CumulativeLearner:
-        learner = self.learners.get(step)
-        if learner is None:
-            _, knowledge = self.kb.snapshot(step)
-            learner = self.learners[step] = CumulativeLearner(knowledge, self.kb.config)
-            while len(self.learners) > _LEARNERS:
-                del self.learners[min(self.learners)]
-        return learner
+        # The knowledge base keeps the last steps' learners (and their query models).
+        return self.kb.learner(step)
 
 
 def run_task(state: _State, task: Task) -> Reply:
@@ -117,7 +109,7 @@ def _learn(kb: KnowledgeBase, request: LearnRequest) -> dict[str, Any]:
     if request.evidence is not None:
         databases.append(parse_evidence(request.evidence, request.evidence_name))
         inputs[request.evidence_name] = evidence_text(request.evidence, request.evidence_name)
-    return kb.learn(mln, databases, inputs=inputs, base=request.base)
+    return kb.learn(mln, databases, inputs=inputs, base=request.base).to_json()
 
 
 def run(connection: Connection, path: Path, options: StoreOptions) -> None:
