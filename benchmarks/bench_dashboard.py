@@ -53,7 +53,7 @@ def _knowledge_base(path: Path, steps: int) -> None:
                 for lit in train.literals
                 if lit.args[0] in chosen
             )
-            kb.learn(databases=[Database(literals)])
+            kb.learn(evidence=[Database(literals)])
 
 
 def _page(client: httpx.Client, method: str, path: str, **kwargs: Any) -> float:

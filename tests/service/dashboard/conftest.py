@@ -20,7 +20,7 @@ def make_kb(path: Path) -> Path:
     zhu2014 = dataset_path("zhu2014")
     with KnowledgeBase.create(path, load_mln(zhu2014 / "affordance.mln"), CONFIG) as kb:
         for name, text in step_texts(zhu2014, 1, 6)[0].items():
-            kb.learn(databases=[parse_database(text, path=name)], inputs={name: text})
+            kb.learn(evidence=[parse_database(text, path=name)], inputs={name: text})
         kb.undo(5)
     return path
 

@@ -62,13 +62,13 @@ def test_trajectories_of_new_formulas_and_units(tmp_path: Path) -> None:
     mln = parse_mln("Shape(object, shape)\nAff(object, action)\nShape(o, +s) => Aff(o, +a)")
     config = LearnerConfig(query=("Aff",), unit_clauses=True)
     with KnowledgeBase.create(tmp_path / "k.kb", mln, config) as kb:
-        kb.learn(databases=[parse_database("Shape(Ball, Round)\nAff(Ball, Throw)")])
+        kb.learn(evidence=[parse_database("Shape(Ball, Round)\nAff(Ball, Throw)")])
         rule = "Colour(object, colour)\nColour(o, +c) => Aff(o, +a)"
         kb.learn(
             parse_mln(rule, signature=kb.knowledge().signature),
             [parse_database("Shape(Cup, Round)\nColour(Cup, Red)\nAff(Cup, Throw)")],
         )
-        kb.learn(databases=[parse_database("Shape(Box, Square)\nAff(Box, Push)")])
+        kb.learn(evidence=[parse_database("Shape(Box, Square)\nAff(Box, Push)")])
         rows = [r.formula for r in views.formula_rows(kb.knowledge())]
         found = views.trajectories(kb, rows)
         naive = views.naive_trajectories(kb, rows)
