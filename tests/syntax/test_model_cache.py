@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from mlncla.errors import MlnSyntaxError
-from mlncla.syntax import load_mln, mln_parser
+from mlncla.syntax import load_mln, mln_builder
 from mlncla.syntax.model_cache import model_cache_dir
 from mlncla.syntax.printer import format_mln
 
@@ -26,7 +26,7 @@ def _no_parsing(monkeypatch: pytest.MonkeyPatch) -> None:
     def refuse(*_: object) -> None:
         raise AssertionError("parsed although cached")
 
-    monkeypatch.setattr(mln_parser._Builder, "run", refuse)
+    monkeypatch.setattr(mln_builder.ModelBuilder, "run", refuse)
 
 
 def test_a_second_load_comes_from_the_cache(

@@ -1,4 +1,5 @@
-"""load_mln imports the parser only for a file that is not in the model cache."""
+"""load_mln imports the parser only for a file that is neither in the model cache nor
+made of plain lines."""
 
 from __future__ import annotations
 
@@ -46,8 +47,14 @@ def test_a_cached_model_loads_without_the_parser(tmp_path: Path) -> None:
 
 def test_a_model_not_in_the_cache_is_parsed(tmp_path: Path) -> None:
     path = tmp_path / "m.mln"
-    path.write_text("p = {A}\nS(p)\n1 S(x)\n")
+    path.write_text("p = {A}\nS(p)\nR(p)\n1 EXIST y R(y)\n")
     assert _load_in_a_fresh_process(path, {"MLNCLA_MODEL_CACHE": "0"}) == "1 True"
+
+
+def test_a_plain_model_not_in_the_cache_is_read_without_the_parser(tmp_path: Path) -> None:
+    path = tmp_path / "m.mln"
+    path.write_text("p = {A}\nS(p)\n1 S(x)\n")
+    assert _load_in_a_fresh_process(path, {"MLNCLA_MODEL_CACHE": "0"}) == "1 False"
 
 
 def test_errors_are_the_parser_s(tmp_path: Path) -> None:

@@ -7,6 +7,7 @@ a declared domain, variables used at two different domains, misplaced ``+`` mark
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 from mlncla.errors import (
@@ -20,6 +21,7 @@ from mlncla.errors import (
 )
 from mlncla.logic import analysis
 from mlncla.logic.formula import (
+    Atom,
     Constant,
     Equals,
     Exists,
@@ -29,7 +31,7 @@ from mlncla.logic.formula import (
 )
 from mlncla.model.signature import Signature, closest
 
-__all__ = ["FormulaTyping", "check_atom_signature", "check_formula"]
+__all__ = ["FormulaTyping", "check_atom_signature", "check_atoms", "check_formula"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -105,42 +107,12 @@ def check_formula(formula: Formula, signature: Signature) -> FormulaTyping:
     >>> check_formula(f, sig)
     FormulaTyping(variable_domains=(('x', 'person'),), new_constants=(('person', 'Anna'),))
     """
-    domains: dict[str, str] = {}
-    first_use: dict[str, str] = {}
-    new_constants: dict[tuple[str, str], None] = {}
-    equalities: list[Equals] = []
     _check_scopes(formula)
-
-    def bind(variable: Variable, domain: str, where: str) -> None:
-        known = domains.get(variable.name)
-        if known is None:
-            domains[variable.name] = domain
-            first_use[variable.name] = where
-        elif known != domain:
-            raise TypeConflictError(
-                f"variable '{variable.name}' is used as '{domain}' ({where}) "
-                f"and as '{known}' ({first_use[variable.name]})",
-                span=variable.span,
-                hint="use two different variables, or fix the predicate declarations",
-            )
-
-    def constant_in(constant: Constant, domain: str, where: str) -> None:
-        decl = signature.domain(domain)
-        if constant.name in signature.constant_index(domain):
-            return
-        if decl.declared:
-            raise constant_outside_domain(constant.name, domain, signature, constant.span, where)
-        new_constants.setdefault((domain, constant.name))
-
+    typing = _AtomTyping(signature)
     for atom in analysis.atoms(formula):
-        check_atom_signature(atom.predicate, len(atom.args), signature, atom.span)
-        decl = signature.predicate(atom.predicate)
-        for position, (term, domain) in enumerate(zip(atom.args, decl.domains, strict=True)):
-            where = f"argument {position + 1} of {atom.predicate}"
-            if isinstance(term, Variable):
-                bind(term, domain, where)
-            else:
-                constant_in(term, domain, where)
+        typing.atom(atom)
+    bind, constant_in, domains = typing.bind, typing.constant_in, typing.domains
+    equalities: list[Equals] = []
 
     def collect(node: Formula) -> None:
         if isinstance(node, Equals):
@@ -172,7 +144,75 @@ def check_formula(formula: Formula, signature: Signature) -> FormulaTyping:
                 span=term.span,
                 hint="use it as an argument of a predicate too",
             )
-    return FormulaTyping(tuple(domains.items()), tuple(new_constants))
+    return typing.result()
+
+
+def check_atoms(atoms: Sequence[Atom], signature: Signature) -> FormulaTyping:
+    """:func:`check_formula` for a formula without quantifiers or equalities, given its
+    atoms left to right (every variable is then an argument of one of them).
+
+    Raises
+    ------
+    UndeclaredPredicateError, ArityError, DomainError, TypeConflictError
+
+    Examples
+    --------
+    >>> from mlncla.model.signature import PredicateDecl
+    >>> sig = Signature().with_predicate(PredicateDecl("Friends", ("person", "person")))
+    >>> check_atoms([Atom("Friends", (Variable("x"), Constant("Anna")))], sig)
+    FormulaTyping(variable_domains=(('x', 'person'),), new_constants=(('person', 'Anna'),))
+    """
+    typing = _AtomTyping(signature)
+    for atom in atoms:
+        typing.atom(atom)
+    return typing.result()
+
+
+class _AtomTyping:
+    """Domains of variables and new constants, gathered atom by atom."""
+
+    __slots__ = ("domains", "first_use", "new_constants", "signature")
+
+    def __init__(self, signature: Signature) -> None:
+        self.signature = signature
+        self.domains: dict[str, str] = {}
+        self.first_use: dict[str, str] = {}
+        self.new_constants: dict[tuple[str, str], None] = {}
+
+    def atom(self, atom: Atom) -> None:
+        check_atom_signature(atom.predicate, len(atom.args), self.signature, atom.span)
+        decl = self.signature.predicate(atom.predicate)
+        for position, (term, domain) in enumerate(zip(atom.args, decl.domains, strict=True)):
+            if isinstance(term, Variable):
+                if self.domains.get(term.name) != domain:
+                    self.bind(term, domain, f"argument {position + 1} of {atom.predicate}")
+            else:
+                self.constant_in(term, domain, f"argument {position + 1} of {atom.predicate}")
+
+    def bind(self, variable: Variable, domain: str, where: str) -> None:
+        known = self.domains.get(variable.name)
+        if known is None:
+            self.domains[variable.name] = domain
+            self.first_use[variable.name] = where
+        elif known != domain:
+            raise TypeConflictError(
+                f"variable '{variable.name}' is used as '{domain}' ({where}) "
+                f"and as '{known}' ({self.first_use[variable.name]})",
+                span=variable.span,
+                hint="use two different variables, or fix the predicate declarations",
+            )
+
+    def constant_in(self, constant: Constant, domain: str, where: str) -> None:
+        signature = self.signature
+        decl = signature.domain(domain)
+        if constant.name in signature.constant_index(domain):
+            return
+        if decl.declared:
+            raise constant_outside_domain(constant.name, domain, signature, constant.span, where)
+        self.new_constants.setdefault((domain, constant.name))
+
+    def result(self) -> FormulaTyping:
+        return FormulaTyping(tuple(self.domains.items()), tuple(self.new_constants))
 
 
 def _check_scopes(formula: Formula) -> None:

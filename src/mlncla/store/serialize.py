@@ -27,7 +27,7 @@ from mlncla.knowledge.knowledge_list import (
 from mlncla.knowledge.strategies import Triplet
 from mlncla.model.mln import FormulaTemplate
 from mlncla.model.signature import Domain, PredicateDecl, Signature
-from mlncla.syntax.mln_parser import parse_mln
+from mlncla.syntax.model_files import parse_mln
 from mlncla.syntax.printer import format_declaration, format_weight
 
 __all__ = [

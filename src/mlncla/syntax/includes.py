@@ -10,7 +10,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from mlncla.errors import IncludeError, InputFileError
-from mlncla.syntax.mln_transformer import IncludeStatement
+from mlncla.syntax.mln_statements import IncludeStatement
 from mlncla.syntax.source import SourceText, read_source
 
 __all__ = ["MAX_INCLUDE_DEPTH", "MAX_NAME_BYTES", "include_target", "read_included"]

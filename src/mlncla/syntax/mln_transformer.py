@@ -27,6 +27,14 @@ from mlncla.logic.formula import (
     Variable,
 )
 from mlncla.syntax.functions import FunctionTerms, FunctionUse, is_placeholder
+from mlncla.syntax.mln_statements import (
+    DeclarationAtom,
+    FormulaStatement,
+    FunctionStatement,
+    IncludeStatement,
+    TypeStatement,
+    canonical_integer,
+)
 from mlncla.syntax.signs import STAR
 from mlncla.syntax.source import SourceText
 
@@ -37,51 +45,8 @@ __all__ = [
     "IncludeStatement",
     "MlnTransformer",
     "TypeStatement",
+    "canonical_integer",
 ]
-
-
-@dataclass(frozen=True, slots=True)
-class TypeStatement:
-    name: str
-    items: tuple[Token, ...]
-    span: SourceSpan
-
-
-@dataclass(frozen=True, slots=True)
-class IncludeStatement:
-    path: str
-    span: SourceSpan
-
-
-@dataclass(frozen=True, slots=True)
-class FunctionStatement:
-    """``location locOf(robot)``: return type, name, argument types."""
-
-    result: str
-    name: str
-    arguments: tuple[str, ...]
-    span: SourceSpan
-    type_spans: tuple[SourceSpan, ...]
-
-
-@dataclass(frozen=True, slots=True)
-class DeclarationAtom:
-    """An atom with a ``!`` after an argument: only valid as a predicate declaration."""
-
-    predicate: str
-    args: tuple[Term, ...]
-    block: int
-    span: SourceSpan
-
-
-@dataclass(frozen=True, slots=True)
-class FormulaStatement:
-    weight: float | None
-    body: Formula | DeclarationAtom
-    hard: bool
-    span: SourceSpan
-    weight_span: SourceSpan | None
-    functions: tuple[FunctionUse, ...] = ()
 
 
 @dataclass(frozen=True, slots=True)
@@ -361,17 +326,6 @@ class MlnTransformer(Transformer[Token, list[object]]):
         assert isinstance(name, Token)
         args = tuple(c for c in children[1:] if isinstance(c, Variable | Constant))
         return self.functions.term(str(name), args, self._span(name))
-
-
-def canonical_integer(text: str) -> str:
-    """``"-007"`` -> ``"-7"``, ``"-0"`` -> ``"0"``, for integers of any length.
-
-    >>> canonical_integer("-007"), canonical_integer("-0"), canonical_integer("12")
-    ('-7', '0', '12')
-    """
-    sign = "-" if text.startswith("-") else ""
-    digits = text.lstrip("+-").lstrip("0") or "0"
-    return "0" if digits == "0" else sign + digits
 
 
 def _shorten(text: str, limit: int = 40) -> str:

@@ -28,7 +28,14 @@ from mlncla.syntax.model_pickle import dump_model
 from mlncla.user_cache import user_cache_dir
 from mlncla.version import __version__
 
-__all__ = ["cached_model", "cached_only", "grammar_cache", "is_cached", "model_cache_dir"]
+__all__ = [
+    "cached_model",
+    "cached_only",
+    "grammar_cache",
+    "is_cached",
+    "model_cache_dir",
+    "store_model",
+]
 
 log = logging.getLogger(__name__)
 
@@ -106,6 +113,13 @@ def is_cached(path: Path, text: str) -> bool:
     """Whether an entry is kept for this path and text (not whether it can be read)."""
     entry = _entry(path, text)
     return entry is not None and entry.is_file()
+
+
+def store_model(path: Path, text: str, mln: MLN) -> None:
+    """Keep ``mln`` as the parse of this path and text (nothing if caching is off)."""
+    entry = _entry(path, text)
+    if entry is not None:
+        _store(entry.parent, entry, mln)
 
 
 def cached_model(path: Path, text: str, parse: Callable[[], MLN]) -> MLN:

@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
-from lark import Token
+from typing import TYPE_CHECKING
 
 from mlncla.errors import MlnSyntaxError, SourceSpan
-from mlncla.syntax.mln_transformer import TypeStatement, canonical_integer
+from mlncla.syntax.mln_statements import TypeStatement, canonical_integer
+
+if TYPE_CHECKING:  # the grammar's tokens; this module does not load lark
+    from lark import Token
 
 __all__ = ["MAX_RANGE", "type_constants"]
 
