@@ -11,8 +11,7 @@ from __future__ import annotations
 import contextlib
 import os
 import stat
-import tempfile
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from pathlib import Path
 
 __all__ = ["cache_candidates", "usable_cache_dir", "user_cache_dir"]
@@ -27,28 +26,38 @@ def usable_cache_dir(directory: Path) -> bool:
             return False
         if info.st_mode & (stat.S_IWGRP | stat.S_IWOTH):
             return False
-        with tempfile.TemporaryFile(dir=directory):
-            pass
+        # A file created and removed, as tempfile.TemporaryFile would (whose import,
+        # with shutil's and random's, costs more than the whole cached-model load).
+        probe = directory / f".probe-{os.urandom(8).hex()}"
+        os.close(os.open(probe, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600))
+        probe.unlink()
     except OSError:
         return False
     return True
 
 
-def cache_candidates(name: str, environ: Mapping[str, str] | None = None) -> list[Path]:
+def _candidates(name: str, environ: Mapping[str, str] | None) -> Iterator[Path]:
     environ = os.environ if environ is None else environ
-    found = []
     if environ.get("XDG_CACHE_HOME"):
-        found.append(Path(environ["XDG_CACHE_HOME"]) / "mlncla" / name)
+        yield Path(environ["XDG_CACHE_HOME"]) / "mlncla" / name
+    home = None
     with contextlib.suppress(RuntimeError):  # no home directory at all
-        found.append(Path.home() / ".cache" / "mlncla" / name)
+        home = Path.home()
+    if home is not None:
+        yield home / ".cache" / "mlncla" / name
+    import tempfile  # only when the user's own places are not usable
+
     user = os.getuid() if hasattr(os, "getuid") else os.getpid()
-    found.append(Path(tempfile.gettempdir()) / f"mlncla-{name}-{user}")
-    return found
+    yield Path(tempfile.gettempdir()) / f"mlncla-{name}-{user}"
+
+
+def cache_candidates(name: str, environ: Mapping[str, str] | None = None) -> list[Path]:
+    return list(_candidates(name, environ))
 
 
 def user_cache_dir(name: str, environ: Mapping[str, str] | None = None) -> Path | None:
     """The first usable cache directory for ``name``, or None if there is none."""
-    for directory in cache_candidates(name, environ):
+    for directory in _candidates(name, environ):
         if usable_cache_dir(directory):
             return directory
     return None

@@ -70,14 +70,13 @@ def _skeleton(
         return Variable(slots[key])
 
     def visit(node: Formula) -> Formula:
-        match node:
-            case Atom(name, args, span):
-                domains = signature.predicate(name).domains
-                return Atom(name, tuple(map(slot, args, domains)), span)
-            case Equals(left, right, _):
-                if isinstance(left, Constant) or isinstance(right, Constant):
-                    raise LookupError("a constant in an equality")
-                return node
+        if type(node) is Atom:  # most nodes, first (a class pattern costs more)
+            domains = signature.predicate(node.predicate).domains
+            return Atom(node.predicate, tuple(map(slot, node.args, domains)), node.span)
+        if isinstance(node, Equals):
+            if isinstance(node.left, Constant) or isinstance(node.right, Constant):
+                raise LookupError("a constant in an equality")
+            return node
         return map_children(node, visit)
 
     skeleton = visit(formula)

@@ -29,6 +29,7 @@ from mlncla.model.evidence import Evidence
 from mlncla.model.mln import MLN
 from mlncla.model.signature import Signature
 from mlncla.model.typing import undeclared_predicate
+from mlncla.numeric import unique_integers
 
 __all__ = ["assumption_warnings", "check_world_options", "world_of"]
 
@@ -161,7 +162,7 @@ def assumption_warnings(mln: MLN, evidence: Evidence, query_atoms: NDArray[np.in
         domain = signature.predicate(q).domains[i]
         constants = signature.domain(domain).constants
         seen = listed[p]
-        for k in np.unique(_arguments(evidence, ids, q)[i]).tolist():
+        for k in unique_integers(_arguments(evidence, ids, q)[i]).tolist():
             if constants[k] not in seen and constants[k] in described:
                 missing.setdefault(p, {})[constants[k]] = None
                 domains[p] = domain

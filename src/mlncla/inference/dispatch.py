@@ -11,16 +11,19 @@ MaxWalkSAT (``map``), or is an error (``exact``). Each decision is one line of
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
 
 from mlncla.errors import HardConstraintError, InferenceError
 from mlncla.grounding import Components, GroundNetwork
-from mlncla.inference.elimination import TOTAL_TABLES, EliminationSolution, solve_elimination
 from mlncla.inference.exact import solve_exact
 from mlncla.inference.subnetwork import LocalNetwork, select_components
 from mlncla.syntax.printer import format_formula
+
+if TYPE_CHECKING:  # elimination is imported where a component needs it
+    from mlncla.inference.elimination import EliminationSolution
 
 __all__ = ["ExactPart", "solve_exact_part"]
 
@@ -93,6 +96,8 @@ def solve_exact_part(
         why = f"elimination is off (exact_max_table={exact_max_table})"
         if exact_max_table > 0:
             local = select_components(network, components, needed[rest], weights)
+            from mlncla.inference.elimination import solve_elimination
+
             result = solve_elimination(local, exact_max_table, map_state=method == "map")
             if not result.feasible.all():
                 raise _infeasible(network, local, result.feasible)
@@ -142,6 +147,8 @@ def _why_not(
     result: EliminationSolution, left: NDArray[np.bool_], exact_max_table: int
 ) -> tuple[int, str]:
     """The least table the unsolved components need, and why they were not eliminated."""
+    from mlncla.inference.elimination import TOTAL_TABLES
+
     tables = result.largest_table[left]
     too_big = tables > exact_max_table
     if too_big.any():

@@ -47,6 +47,7 @@ from mlncla.inference.subnetwork import select_components
 from mlncla.model.evidence import Database, Evidence
 from mlncla.model.mln import MLN
 from mlncla.model.query import QueryAtom
+from mlncla.numeric import unique_integers
 from mlncla.options import Flag, InstanceOf, Integer, OneOf, resolve, validate
 
 __all__ = ["InferenceOptions", "infer"]
@@ -194,7 +195,7 @@ def infer(
     index = evidence.index
     query_atoms = resolved.atoms[network.evidence[resolved.atoms] == -1]
     query_vars = components.variable_of(query_atoms)
-    needed = np.unique(components.component_of_variable[query_vars])
+    needed = unique_integers(components.component_of_variable[query_vars])
     sizes = components.sizes[needed]
     exact = solve_exact_part(
         network,

@@ -15,6 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mlncla.inference.subnetwork import LocalNetwork, csr_members
+from mlncla.numeric import unique_integers
 
 __all__ = ["ExactSolution", "solve_exact"]
 
@@ -68,7 +69,7 @@ def solve_exact(local: LocalNetwork) -> ExactSolution:
     log_z = np.full(n_comp, -np.inf)
     map_state = np.zeros(n_var, dtype=np.int8)
     feasible = np.zeros(n_comp, dtype=bool)
-    for k in np.unique(sizes):
+    for k in unique_integers(sizes):
         group = np.flatnonzero(sizes == k)
         _solve_group(local, group, int(k), position, marginals, log_z, map_state, feasible)
     return ExactSolution(marginals, log_z, map_state, feasible)

@@ -20,6 +20,7 @@ from mlncla.model.evidence import MAX_GROUND_ATOMS, Database, Evidence, Truth
 from mlncla.model.mln import MLN
 from mlncla.model.query import QueryAtom
 from mlncla.model.typing import undeclared_predicate
+from mlncla.numeric import unique_integers
 from mlncla.syntax.query import parse_query
 
 __all__ = ["ResolvedQuery", "resolve_query"]
@@ -77,8 +78,8 @@ def resolve_query(
     ground = [q.atom_ids(built.index) for q in queries if q.is_ground]
     return ResolvedQuery(
         evidence=built,
-        atoms=np.unique(np.concatenate([q.atom_ids(built.index) for q in queries])),
-        ground=np.unique(np.concatenate(ground)) if ground else np.zeros(0, dtype=np.int64),
+        atoms=unique_integers(np.concatenate([q.atom_ids(built.index) for q in queries])),
+        ground=unique_integers(np.concatenate(ground)) if ground else np.zeros(0, dtype=np.int64),
     )
 
 

@@ -33,6 +33,15 @@ __all__ = [
 
 def children(formula: Formula) -> tuple[Formula, ...]:
     """The direct sub-formulas of ``formula``."""
+    kind = type(formula)  # the usual nodes first, without the class patterns' cost
+    if kind is Atom:
+        return ()
+    if kind is Implies:
+        return (formula.antecedent, formula.consequent)  # type: ignore[union-attr]
+    if kind is Or or kind is And:
+        return formula.operands  # type: ignore[union-attr]
+    if kind is Not:
+        return (formula.operand,)  # type: ignore[union-attr]
     match formula:
         case Atom() | Equals():
             return ()
@@ -113,7 +122,29 @@ def free_variables(formula: Formula) -> tuple[str, ...]:
 
 
 def plus_variables(formula: Formula) -> tuple[str, ...]:
-    """Names of variables marked with ``+`` anywhere in the formula, first occurrence first."""
-    return tuple(
-        dict.fromkeys(t.name for t in terms(formula) if isinstance(t, Variable) and t.plus)
-    )
+    """Names of variables marked with ``+`` anywhere in the formula, first occurrence first.
+
+    Asked of every template each time a model is expanded or grounded, so it walks the
+    tree itself rather than through :func:`terms` (a third of the time).
+
+    >>> from mlncla.logic.formula import Implies
+    >>> f = Implies(Atom("P", (Variable("x"), Variable("c", plus=True))), Atom("Q", ()))
+    >>> plus_variables(f)
+    ('c',)
+    """
+    found: dict[str, None] = {}
+    stack = [formula]
+    while stack:
+        node = stack.pop()
+        kind = type(node)
+        if kind is Atom:
+            for term in node.args:  # type: ignore[union-attr]
+                if type(term) is Variable and term.plus:
+                    found.setdefault(term.name)
+        elif kind is Implies or kind is Iff or kind is And or kind is Or or kind is Not:
+            stack.extend(reversed(children(node)))
+        else:
+            for term in terms(node):
+                if isinstance(term, Variable) and term.plus:
+                    found.setdefault(term.name)
+    return tuple(found)

@@ -31,6 +31,7 @@ from mlncla.errors import (
 from mlncla.model.limits import MAX_GROUND_ATOMS, check_atom_table
 from mlncla.model.signature import Signature
 from mlncla.model.typing import check_atom_signature, undeclared_predicate
+from mlncla.numeric import unique_integers
 
 __all__ = [
     "MAX_GROUND_ATOMS",
@@ -190,7 +191,7 @@ class AtomIndex:
         out: list[str] = [""] * len(ids)
         starts = np.array([self.offsets[n] for n in self._names], dtype=np.int64)
         owner = np.searchsorted(starts, ids, side="right") - 1
-        for k in np.unique(owner).tolist():
+        for k in unique_integers(owner).tolist():
             name = self._names[k]
             rows = np.flatnonzero(owner == k)
             decl = self.signature.predicate(name)

@@ -17,14 +17,11 @@ import hashlib
 import logging
 import os
 import pickle
-import tempfile
 from collections.abc import Callable
 from functools import cache
-from importlib import resources
 from pathlib import Path
 
 from mlncla.model.mln import MLN
-from mlncla.syntax.model_pickle import dump_model
 from mlncla.user_cache import user_cache_dir
 from mlncla.version import __version__
 
@@ -45,14 +42,16 @@ MAX_ENTRIES = 64  # the oldest entries beyond this are removed when one is writt
 @cache
 def _grammar_digest() -> str:
     """The version, and the grammars and code that turn text into a model: a change to
-    any of them makes every cached model a miss."""
+    any of them makes every cached model a miss. (The folders are read as files, not
+    through ``importlib.resources``, whose import and zip support cost more than the
+    reading.)"""
     digest = hashlib.sha256(__version__.encode())
-    syntax = resources.files("mlncla.syntax")
+    syntax = Path(__file__).parent
     for folder, suffix in (
         (syntax / "grammar", ".lark"),
         (syntax, ".py"),
-        (resources.files("mlncla.model"), ".py"),
-        (resources.files("mlncla.logic"), ".py"),
+        (syntax.parent / "model", ".py"),
+        (syntax.parent / "logic", ".py"),
     ):
         for item in sorted(folder.iterdir(), key=lambda p: p.name):
             if item.name.endswith(suffix):
@@ -136,6 +135,10 @@ def cached_model(path: Path, text: str, parse: Callable[[], MLN]) -> MLN:
 
 
 def _store(folder: Path, entry: Path, mln: MLN) -> None:
+    import tempfile  # here: a process that only reads the cache loads neither
+
+    from mlncla.syntax.model_pickle import dump_model
+
     temporary: Path | None = None
     try:
         with tempfile.NamedTemporaryFile(dir=folder, suffix=".tmp", delete=False) as handle:

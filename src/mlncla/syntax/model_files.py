@@ -17,8 +17,6 @@ from pathlib import Path
 from mlncla.errors import MlnclaError
 from mlncla.model.mln import MLN
 from mlncla.model.signature import Signature
-from mlncla.syntax.fast_mln import read_plain_statements
-from mlncla.syntax.mln_builder import ModelBuilder
 from mlncla.syntax.model_cache import cached_only, is_cached, model_cache_dir, store_model
 from mlncla.syntax.printer import format_mln
 from mlncla.syntax.source import SourceText, read_source
@@ -29,6 +27,10 @@ __all__ = ["load_mln", "parse_mln", "parse_plain", "save_mln"]
 def parse_plain(source: SourceText, signature: Signature | None = None) -> MLN | None:
     """The model of ``source`` if the plain-line reader reads all of it and it builds
     without error; None otherwise (the grammar's path then parses it, and reports)."""
+    # Imported here: a process that finds its model in the cache needs neither.
+    from mlncla.syntax.fast_mln import read_plain_statements
+    from mlncla.syntax.mln_builder import ModelBuilder
+
     statements = read_plain_statements(source)
     if statements is None:
         return None
