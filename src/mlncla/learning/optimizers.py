@@ -84,9 +84,12 @@ def lbfgs(
 
     if len(x0) == 0:
         return OptimizerResult(x0, [problem.value_and_gradient(x0)[0]], True, 0, 0.0)
-    # Imported here: scipy.optimize costs about 0.3 s of start-up, which the other
-    # optimizers (discriminative learning's pscg among them) do without.
-    from scipy.optimize import minimize
+    # Imported here, and without the rest of scipy.optimize: the package costs about
+    # 0.3 s of start-up, which the other optimizers (discriminative learning's pscg among
+    # them) do without, and minimize alone 0.1 s.
+    from mlncla.learning.scipy_minimize import scipy_minimize
+
+    minimize = scipy_minimize()
 
     with same_blas_threads():  # scipy's own OpenBLAS, loaded just now
         result = minimize(
