@@ -7,7 +7,10 @@
     PYTHONPATH=/path/to/old/src python benchmarks/bench_imports.py --baseline
                                   # an older mlncla alone: results/imports-baseline.json
 
-For each command: the number of modules of scipy, lark, numba, llvmlite and tqdm in
+Every child runs as an installed package does, with its bytecode cached
+(``PYTHONDONTWRITEBYTECODE`` is dropped from its environment, and a first run of each
+command, not counted, writes it). For each command: the number of modules of scipy,
+scipy.optimize, lark, numba, llvmlite, tqdm and numpy.ma in
 ``sys.modules`` at exit (one run through a wrapper that prints them), and the median over
 the runs of the whole process's CPU seconds (user + sys of the child, from
 ``resource.getrusage``) and wall seconds. CPU is the fair figure on a machine shared with
@@ -37,7 +40,7 @@ from mlncla.datasets import dataset_path
 
 # "python -m mlncla" rather than the console script, so that PYTHONPATH picks the source
 MLNCLA = [sys.executable, "-m", "mlncla"]
-PACKAGES = ("scipy", "lark", "numba", "llvmlite", "tqdm")
+PACKAGES = ("scipy", "scipy.optimize", "lark", "numba", "llvmlite", "tqdm", "numpy.ma")
 WRAPPER = """
 import atexit, json, sys
 def _report():
@@ -97,7 +100,7 @@ def _command(
         versions["before"] = {**(env or {}), "PYTHONPATH": paired}
     runs: dict[str, list[dict[str, float]]] = {name: [] for name in versions}
     for version_env in versions.values():
-        run_process([*MLNCLA, *arguments], version_env)  # warm: caches filled, files read
+        run_process([*MLNCLA, *arguments], version_env)  # warm: caches filled, bytecode written
     for index in range(repeat):
         for name in sorted(versions, reverse=index % 2 == 1):
             runs[name].append(run_process([*MLNCLA, *arguments], versions[name]))
@@ -154,6 +157,8 @@ def main() -> None:
         "with this one for each command",
     )
     options = parser.parse_args()
+    # Children run as an installed package does, with their bytecode cached.
+    os.environ.pop("PYTHONDONTWRITEBYTECODE", None)
     repeat, baseline, paired = (3 if options.quick else 7), options.baseline, options.paired
     data = dataset_path("zhu2014")
     rows: list[dict[str, Any]] = []
