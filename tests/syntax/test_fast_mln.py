@@ -118,6 +118,9 @@ MALFORMED = [
     "p = {A}\nS(p)\n1e999 S(x)\n",
     "p = {A}\nS(p)\nlogx(0.5) S(x)\n",
     "p = {A}\nS(p)\n1 S(x) => Q(x) // Q undeclared\n",
+    "p = {A}\nS(p)\n1 S(x) => Exist(x)\n",
+    "p = {A}\nS(p)\n1 S(x) => S(forall)\n",
+    "p = {A}\nS(p)\n1 S(x) => S(B)\n",
     "p = {A,\nS(p)\n",
     "p = {A} B\n",
     "S(p)\n1 S(x) /\n",
@@ -144,6 +147,10 @@ UNUSUAL = [
     "p = {A}\nS(p)\nR(p)\n.5 S(x)\n5. S(x)\n1e3 R(x)\n-2E-1 R(A)\n3 R(_c)\n",
     "p = {A}\nS(p)\n1 S(+x)\n1 !S(+y) v S(A)\n",
     "p = {A}\nS(p)\nR(p)\n1 S(v)\n",  # 'v' as a variable
+    # the one-match shape: each connective, negations, then near misses of it
+    "p = {A}\nS(p)\nR(p, p)\n1 !S(x) ^ !R(A, x)\n2e1 S(x) v R(x, y)\n-.5 S(A) => !R(x, A)\n",
+    "p = {A}\nS(p)\nR(p, p)\n1 S(x) => R(x,y)\n1 S(x) => R(x, y) // c\n1  S(x) => S(x)\n",
+    "p = {A}\nS(p)\nR(p, p)\n1 S(v) => R(x, v)\n1 S(x) v R(v, v)\n",
     "o = {Obj-1, B'}\nHas-Size(o)\n1 Has-Size(Obj-1)\n1 Has-Size(x')\n",
     "Outcome(throw, face!)\nP()\n1 P() => Outcome(t, F)\n",
     "Outcome(throw, face!)\nOutcome(throw, face!)\n",

@@ -51,6 +51,16 @@ _TYPE_LINE = re.compile(
     rf"(?P<items>{_NAME}(?:[ \t]*,[ \t]*{_NAME})*)?[ \t]*\}}[ \t]*(?://.*)?"
 )
 _BLANK = re.compile(r"[ \t]*(?://.*)?")
+# The line mlncla's and Alchemy's writers print most, ``-0.31 IsA(o, Animal) =>
+# HasAffordance(o, Grasp)``: a weight and two atoms of simple names joined by one binary
+# connective, each atom perhaps negated. Read by one match instead of the tokenizer and
+# the parser (which give the same statement for it, as the tests check).
+_SIMPLE_NAME = r"[A-Za-z][A-Za-z0-9_]*"
+_SIMPLE_ARGS = rf"{_SIMPLE_NAME}(?:, {_SIMPLE_NAME})*"
+_SIMPLE = re.compile(
+    r"(-?(?:[0-9]+\.[0-9]*|\.[0-9]+|[0-9]+)(?:[eE][+-]?[0-9]+)?) "
+    rf"(!?)({_SIMPLE_NAME})\(({_SIMPLE_ARGS})\) (=>|v|\^) (!?)({_SIMPLE_NAME})\(({_SIMPLE_ARGS})\)"
+)
 _KEYWORDS = frozenset(("exist", "forall", "logx"))  # the grammar's tokens that look like names
 # Characters that end a line for str.splitlines (the error excerpts' lines) but not for
 # the grammar (which counts '\n' only), or that the grammar treats specially.
@@ -286,6 +296,50 @@ def _tokens(line: str) -> tuple[list[str], list[str], list[int]] | None:
     return kinds, texts, starts
 
 
+def _simple_atom(
+    path: str, number: int, line_text: str, found: re.Match[str], group: int
+) -> Atom | None:
+    """The atom of groups ``group`` (name) and ``group + 1`` (arguments) of ``_SIMPLE``."""
+    name = found.group(group)
+    if name == "v" or name.lower() in _KEYWORDS:
+        return None
+    args: list[Term] = []
+    column = found.start(group + 1) + 1
+    for text in found.group(group + 1).split(", "):
+        if text == "v" or text.lower() in _KEYWORDS:
+            return None
+        span = SourceSpan(path, number, column, column + len(text), line_text)
+        args.append(Variable(text, False, span) if text[0].islower() else Constant(text, span))
+        column += len(text) + 2
+    start = found.start(group) + 1
+    return Atom(name, tuple(args), SourceSpan(path, number, start, start + len(name), line_text))
+
+
+def _simple(path: str, number: int, line: str, line_text: str) -> PlainFormulaStatement | None:
+    """The statement of a line of the ``_SIMPLE`` shape, or None for any other line."""
+    found = _SIMPLE.fullmatch(line)
+    if found is None:
+        return None
+    weight = float(found.group(1))
+    left = _simple_atom(path, number, line_text, found, 3)
+    right = _simple_atom(path, number, line_text, found, 7)
+    if left is None or right is None or weight in (float("inf"), float("-inf")):
+        return None
+    first: Formula = Not(left) if found.group(2) else left
+    second: Formula = Not(right) if found.group(6) else right
+    connective = found.group(5)
+    body: Formula = (
+        Implies(first, second)
+        if connective == "=>"
+        else Or((first, second))
+        if connective == "v"
+        else And((first, second))
+    )
+    span = SourceSpan(path, number, 1, 1 + len(found.group(1)), line_text)
+    statement = FormulaStatement(weight, body, False, span, span)
+    return PlainFormulaStatement(statement, (left, right))
+
+
 def read_plain_statements(source: SourceText) -> list[object] | None:
     """The statements of ``source``, or None if the grammar must read it.
 
@@ -318,6 +372,10 @@ def read_plain_statements(source: SourceText) -> list[object] | None:
             column = found.start("name") + 1
             span = SourceSpan(path, number, column, column + len(name), line_text)
             statements.append(DomainStatement(name, tuple(dict.fromkeys(items)), span))
+            continue
+        simple = _simple(path, number, line, line_text)
+        if simple is not None:
+            statements.append(simple)
             continue
         tokens = _tokens(line)
         if tokens is None:
