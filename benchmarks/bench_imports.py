@@ -2,6 +2,8 @@
 
     python benchmarks/bench_imports.py            # writes results/imports.json
     python benchmarks/bench_imports.py --quick    # 3 runs per command instead of 7
+    python benchmarks/bench_imports.py --repeat 15 --only "learn -g" --report imports-learn
+                                  # more runs of the cases whose name holds the text
     python benchmarks/bench_imports.py --paired /path/to/old/src
                                   # each command's runs alternate with an older mlncla's
     PYTHONPATH=/path/to/old/src python benchmarks/bench_imports.py --baseline
@@ -86,7 +88,7 @@ def _imports(arguments: list[str], env: dict[str, str] | None) -> dict[str, int]
         return counts
 
 
-def _command(
+def _measure(
     case: str,
     arguments: list[str],
     repeat: int,
@@ -156,12 +158,22 @@ def main() -> None:
         help="the src folder of another mlncla (e.g. the previous commit's), run in turn "
         "with this one for each command",
     )
+    parser.add_argument("--repeat", type=int, help="runs per command (default 7)")
+    parser.add_argument("--only", metavar="TEXT", help="only the cases whose name holds TEXT")
+    parser.add_argument("--report", help="the report's name (default imports)")
     options = parser.parse_args()
     # Children run as an installed package does, with their bytecode cached.
     os.environ.pop("PYTHONDONTWRITEBYTECODE", None)
-    repeat, baseline, paired = (3 if options.quick else 7), options.baseline, options.paired
+    repeat = options.repeat or (3 if options.quick else 7)
+    baseline, paired = options.baseline, options.paired
+
+    def _command(case: str, arguments: list[str], *rest: Any) -> dict[str, Any] | None:
+        if options.only is not None and options.only not in case:
+            return None
+        return _measure(case, arguments, *rest)
+
     data = dataset_path("zhu2014")
-    rows: list[dict[str, Any]] = []
+    rows: list[dict[str, Any] | None] = []
     with tempfile.TemporaryDirectory() as folder_name:
         folder = Path(folder_name)
         model, train, test = (str(data / n) for n in ("affordance.mln", "train.db", "test.db"))
@@ -199,12 +211,15 @@ def main() -> None:
         subprocess.run([*MLNCLA, "kb", "learn", "--db", train, kb], check=True, capture_output=True)
         query = ["kb", "query", kb, "-e", test, "-q", "HasAffordance", "-o", str(folder / "k")]
         rows.append(_command("kb query, after one learning step", query, repeat, None, paired))
-    rows.extend(_reading(repeat, baseline))
+    if options.only is None or options.only in "read smokers":
+        rows.extend(_reading(repeat, baseline))
+    rows = [row for row in rows if row is not None]
     for row in rows:
         shown = {k: round(v, 3) if isinstance(v, float) else v for k, v in row.items()}
         shown.pop("command", None)
         print(shown)
-    print(f"wrote {write_report('imports-baseline' if baseline else 'imports', rows)}")
+    name = options.report or ("imports-baseline" if baseline else "imports")
+    print(f"wrote {write_report(name, [row for row in rows if row is not None])}")
 
 
 if __name__ == "__main__":
