@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import dataclasses
 import pickle
+from collections.abc import Callable
+from operator import attrgetter
 from typing import IO, Any
 
 __all__ = ["dump_model"]
@@ -40,12 +42,24 @@ def _positional_fields(cls: type) -> tuple[str, ...] | None:
     return names
 
 
-class _ModelPickler(pickle.Pickler):
-    def reducer_override(self, obj: Any) -> Any:
-        names = _positional_fields(type(obj))
+class _Reducers(dict[type, Callable[[Any], tuple[type, tuple[Any, ...]]]]):
+    """The pickler's dispatch table: for each class that can be rebuilt by a call, the
+    reduction ``(cls, fields)``, made on first use with a C ``attrgetter`` (a Python
+    ``reducer_override`` would be called for every object, 40 ms for a learned model).
+    Any other class is a KeyError, which makes the pickler reduce it as usual."""
+
+    def __missing__(self, cls: type) -> Callable[[Any], tuple[type, tuple[Any, ...]]]:
+        names = _positional_fields(cls)
         if names is None:
-            return NotImplemented
-        return type(obj), tuple(getattr(obj, name) for name in names)
+            raise KeyError(cls)
+        if len(names) == 1:
+            one = attrgetter(names[0])
+            reducer = lambda obj: (cls, (one(obj),))  # noqa: E731
+        else:
+            every = attrgetter(*names)
+            reducer = lambda obj: (cls, every(obj))  # noqa: E731
+        self[cls] = reducer
+        return reducer
 
 
 def dump_model(value: object, handle: IO[bytes]) -> None:
@@ -58,4 +72,6 @@ def dump_model(value: object, handle: IO[bytes]) -> None:
     >>> pickle.loads(buffer.getvalue())[0].line_text
     'Smoke(Anna)'
     """
-    _ModelPickler(handle, protocol=pickle.HIGHEST_PROTOCOL).dump(value)
+    pickler = pickle.Pickler(handle, protocol=pickle.HIGHEST_PROTOCOL)
+    pickler.dispatch_table = _Reducers()
+    pickler.dump(value)
