@@ -82,7 +82,12 @@ def test_the_repository_has_models_to_compare() -> None:
     assert len(MLN_FILES) >= 40
 
 
-@pytest.mark.parametrize("path", MLN_FILES, ids=[str(p.relative_to(ROOT)) for p in MLN_FILES])
+def _file_id(path: Path) -> str:
+    base = ROOT if path.is_relative_to(ROOT) else SHARED.parent
+    return str(path.relative_to(base))
+
+
+@pytest.mark.parametrize("path", MLN_FILES, ids=[_file_id(p) for p in MLN_FILES])
 def test_every_model_file_reads_as_the_grammar_reads_it(path: Path) -> None:
     _same(path.read_text(encoding="utf-8"), str(path))
 
