@@ -175,13 +175,34 @@ def test_online_training_is_a_few_adagrad_steps_from_the_stored_weights(zhu2014:
     learner = CumulativeLearner.from_mln(mln, config)
     learner.learn(evidence=first)
     stored, keys = learner.knowledge.to_mln()
+    before = {k: t for c in learner.knowledge.categories for k, t in c.triplets.items()}
+    sums = np.array([before[k].accumulator or 0.0 for k in keys])
+    assert sums.max() > 0  # the first step's squared gradients, kept in the triplets
     report = learner.learn(evidence=second)
     assert set(report.methods.values()) == {"discriminative"}
     expected = learn_weights(
-        stored, [second], query=QUERY, optimizer="adagrad", max_iterations=3, learning_rate=0.2
+        stored,
+        [second],
+        query=QUERY,
+        optimizer="adagrad",
+        max_iterations=3,
+        learning_rate=0.2,
+        accumulator=sums,
     )
     after = {k: t for c in learner.knowledge.categories for k, t in c.triplets.items()}
     np.testing.assert_allclose([after[k].weight for k in keys], expected.mln.weights, atol=1e-12)
+    assert expected.accumulator is not None
+    learned = ~np.isnan(expected.accumulator)
+    np.testing.assert_allclose(
+        [after[k].accumulator or 0.0 for k, keep in zip(keys, learned, strict=True) if keep],
+        expected.accumulator[learned],
+        atol=1e-12,
+    )
+    # Starting each step from zero sums (the old baseline) gives other weights.
+    reset = learn_weights(
+        stored, [second], query=QUERY, optimizer="adagrad", max_iterations=3, learning_rate=0.2
+    )
+    assert not np.allclose(reset.mln.weights, expected.mln.weights)
 
 
 def test_bad_training_options_are_refused() -> None:

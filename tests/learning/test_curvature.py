@@ -120,6 +120,74 @@ def test_adagrad_takes_the_given_number_of_normalised_steps() -> None:
     np.testing.assert_allclose(many.mln.weights, exact.mln.weights, atol=1e-3)
 
 
+def test_adagrad_resumed_from_its_accumulator_is_one_longer_run() -> None:
+    mln, _ = _objective("discriminative")
+    db = parse_database(DB)
+    options = {"query": ["Likes"], "optimizer": "adagrad", "learning_rate": 0.3}
+    whole = learn_weights(mln, [db], max_iterations=5, **options)
+    first = learn_weights(mln, [db], max_iterations=2, **options)
+    assert first.accumulator is not None and np.all(first.accumulator > 0)
+    resumed = learn_weights(
+        first.mln.with_weights(first.mln.weights),
+        [db],
+        max_iterations=3,
+        accumulator=first.accumulator,
+        prior_mean=tuple(mln.weights),  # the first run's prior, not centred on its result
+        **options,
+    )
+    np.testing.assert_allclose(resumed.mln.weights, whole.mln.weights, atol=1e-12)
+    np.testing.assert_allclose(resumed.accumulator, whole.accumulator, atol=1e-12)
+    restarted = learn_weights(
+        first.mln, [db], max_iterations=3, prior_mean=tuple(mln.weights), **options
+    )
+    assert not np.allclose(restarted.mln.weights, whole.mln.weights)
+
+
+def test_adagrad_with_l1_is_the_forward_backward_step_and_zeroes_unsupported_weights() -> None:
+    mln, objective = _objective("discriminative")
+    db = parse_database(DB)
+    start = np.array(mln.weights)
+    rate, l1 = 0.3, 0.05
+    one = learn_weights(
+        mln,
+        [db],
+        query=["Likes"],
+        optimizer="adagrad",
+        max_iterations=1,
+        learning_rate=rate,
+        l1_penalty=l1,
+    )
+    # the naive twin of one forward-backward step from w = 0: a gradient step of the rate
+    # along each gradient's sign, then the soft threshold rate * l1 / |g|
+    _, g = Penalized(
+        objective, start, np.arange(len(mln)), start, np.full(len(mln), 2.0)
+    ).value_and_gradient(start)
+    scale = rate / (np.abs(g) + 1e-8)
+    step = start + scale * g
+    expected = np.sign(step) * np.maximum(np.abs(step) - scale * l1, 0.0)
+    np.testing.assert_allclose(one.mln.weights, expected, atol=1e-12)
+    # a strong penalty drives every weight to exactly 0 and keeps it there
+    zero = learn_weights(
+        mln,
+        [db],
+        query=["Likes"],
+        optimizer="adagrad",
+        max_iterations=20,
+        learning_rate=rate,
+        l1_penalty=100.0,
+    )
+    assert np.all(zero.mln.weights == 0.0)
+
+
+def test_a_bad_accumulator_is_refused() -> None:
+    mln, _ = _objective("discriminative")
+    db = parse_database(DB)
+    with pytest.raises(MlnclaError, match=r"^accumulator must hold 3 sums of squares"):
+        learn_weights(mln, [db], query=["Likes"], optimizer="adagrad", accumulator=[1.0])
+    with pytest.raises(OptionError, match=r"LearningOptions.l1_penalty must be a number >= 0"):
+        learn_weights(mln, [db], query=["Likes"], l1_penalty=-1.0)
+
+
 def test_a_full_prior_precision_is_the_prior_and_adds_to_the_posterior() -> None:
     mln, objective = _objective("discriminative")
     db = parse_database(DB)

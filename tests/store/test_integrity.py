@@ -12,6 +12,7 @@ import pytest
 
 from mlncla.cli import main
 from mlncla.errors import MlnclaError
+from mlncla.knowledge import LearnerConfig
 from mlncla.store import (
     KnowledgeBase,
     KnowledgeBaseDamagedError,
@@ -19,7 +20,7 @@ from mlncla.store import (
     StoreOptions,
     verify_file,
 )
-from mlncla.store.rows import COLUMNS, pack, row_checksum
+from mlncla.store.rows import COLUMNS, pack, row_checksum, unpack
 from mlncla.store.schema import write_meta_checksum
 from mlncla.syntax import load_mln, parse_database
 from tests.store.steps import CONFIG, step_texts
@@ -72,7 +73,7 @@ def test_every_row_and_the_meta_table_carry_their_checksum(kb_path: Path) -> Non
     connection.close()
     assert [r[-1] for r in rows] == [row_checksum(r[:-1]) for r in rows]
     assert [r[7] for r in rows] == [0, 1, 0, 1]  # depth: snapshots and deltas
-    assert meta["schema_version"] == "5" and len(meta["checksum"]) == 64
+    assert meta["schema_version"] == "6" and len(meta["checksum"]) == 64
 
 
 def test_a_changed_row_is_found_on_opening_and_on_reading(kb_path: Path) -> None:
@@ -207,6 +208,55 @@ def test_a_version_4_file_is_upgraded_with_checksums_and_then_checked(kb_path: P
     assert verify_file(kb_path).checksummed
     _sql(kb_path, "UPDATE steps SET kind = 'undo' WHERE number = 3")
     assert "step 3: checksum mismatch" in _damage(kb_path).message
+
+
+def _as_version_5(path: Path) -> None:
+    """What version 5 wrote: the same tables and rows (its triplets had no AdaGrad sums)."""
+    connection = sqlite3.connect(path, isolation_level=None)
+    connection.execute("UPDATE meta SET value = '5' WHERE key = 'schema_version'")
+    write_meta_checksum(connection)
+    connection.close()
+
+
+def test_a_version_5_file_opens_upgraded_and_an_online_step_then_keeps_its_sums(
+    tmp_path: Path, zhu2014: Path
+) -> None:
+    path = tmp_path / "old.kb"
+    config = LearnerConfig(strategy="online", query=("HasAffordance",))
+    steps = [parse_database(t) for t in step_texts(zhu2014, 1, 3, size=2)[0].values()]
+    mln = load_mln(zhu2014 / "affordance.mln")
+    with KnowledgeBase.create(path, mln, config) as kb:
+        kb.learn(databases=[steps[0]])
+        stored = kb.knowledge()
+    # A version-5 file of an online learner: its triplets hold no sums of squares.
+    connection = sqlite3.connect(path, isolation_level=None)
+    for number, knowledge in connection.execute("SELECT number, knowledge FROM steps").fetchall():
+        data = unpack(knowledge)
+        for category in data.get("categories", ()):
+            category["triplets"] = [t[:4] for t in category["triplets"]]
+        connection.execute("UPDATE steps SET knowledge = ? WHERE number = ?", (pack(data), number))
+    connection.close()
+    for number in (0, 1):
+        _reseal(path, number)
+    _as_version_5(path)
+    assert verify_file(path).checksummed  # version 5 rows carry checksums already
+    with KnowledgeBase.open(path) as kb:
+        old = kb.knowledge()
+        assert [t.weight for c in old.categories for t in c.triplets.values()] == [
+            t.weight for c in stored.categories for t in c.triplets.values()
+        ]
+        assert all(t.accumulator is None for c in old.categories for t in c.triplets.values())
+        kb.learn(databases=[steps[1]])
+    connection = sqlite3.connect(path)
+    assert connection.execute("SELECT value FROM meta WHERE key = 'schema_version'").fetchone() == (
+        "6",
+    )
+    connection.close()
+    result = verify_file(path)
+    assert result.sound and result.checksummed
+    with KnowledgeBase.open(path) as kb:
+        sums = [t.accumulator for c in kb.knowledge().categories for t in c.triplets.values()]
+    assert any(s is not None and s > 0 for s in sums)
 
 
 def test_an_upgrade_does_not_vouch_for_a_row_that_does_not_decode(kb_path: Path) -> None:

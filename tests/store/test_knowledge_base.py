@@ -145,7 +145,7 @@ def test_schema_version_and_foreign_files(tmp_path: Path, kb_path: Path) -> None
     connection.execute("UPDATE meta SET value = '99' WHERE key = 'schema_version'")
     connection.commit()
     connection.close()
-    with pytest.raises(KnowledgeBaseError, match="schema version 99, this mlncla reads version 5"):
+    with pytest.raises(KnowledgeBaseError, match="schema version 99, this mlncla reads version 6"):
         KnowledgeBase.open(kb_path)
     text = tmp_path / "notes.txt"
     text.write_text("not a database")

@@ -191,4 +191,4 @@ def test_a_version_2_file_with_text_rows_is_read_and_upgraded(kb_path: Path, zhu
         "SELECT value FROM meta WHERE key = 'schema_version'"
     ).fetchone()
     connection.close()
-    assert version == "5"
+    assert version == "6"

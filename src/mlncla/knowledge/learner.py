@@ -36,7 +36,7 @@ from __future__ import annotations
 import threading
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import lru_cache
 from typing import Any
 
@@ -128,8 +128,11 @@ class LearnerConfig:
         paper's: each one alone, as a standalone MLN), ``"joint"`` (together, in one MLN
         with every other category's formulas fixed at their stored weights) or
         ``"online"`` (as joint, ``online_passes`` AdaGrad steps of size ``online_rate``
-        from the stored weights). ``None``: the strategy's default (``laplace``: joint,
-        ``online``: online, the paper's strategies: category).
+        from the stored weights, AdaGrad's per-formula sums of squared gradients kept in
+        the knowledge base from step to step). ``None``: the strategy's default
+        (``laplace``: joint, ``online``: online, the paper's strategies: category).
+        The defaults (rate 1, 3 passes) were chosen on the training objects only
+        (``benchmarks/tune_online.py``: streams of 30, scored on the other 10).
     """
 
     strategy: str = "balanced"
@@ -144,8 +147,8 @@ class LearnerConfig:
     max_iterations: int = 1000
     exact_max_atoms: int = 12
     training: str | None = None
-    online_passes: int = 5
-    online_rate: float = 0.5
+    online_passes: int = 3
+    online_rate: float = 1.0
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "query", tuple(self.query))
@@ -292,6 +295,7 @@ def learning_step(
     merged_triplets, decisions = merge_triplets(
         {k: old_triplets[k] for k in trained if k in old_triplets}, trained, strategy
     )
+    merged_triplets = _keep_accumulators(merged_triplets, trained)
     result = grown.with_triplets(merged_triplets).with_precision_matrices(matrices)
     report = StepReport(
         mode=mode,
@@ -319,6 +323,22 @@ def learning_step(
         wall_time=time.perf_counter() - started,
     )
     return result, report
+
+
+def _keep_accumulators(
+    merged: dict[FormulaKey, Triplet], trained: dict[FormulaKey, Triplet]
+) -> dict[FormulaKey, Triplet]:
+    """The merged triplets with the trained ones' AdaGrad sums of squares: the optimizer's
+    state, not knowledge a strategy weighs (whichever weight it keeps, the gradients
+    were seen)."""
+    return {
+        key: (
+            triplet
+            if trained.get(key) is None or trained[key].accumulator is None
+            else replace(triplet, accumulator=trained[key].accumulator)
+        )
+        for key, triplet in merged.items()
+    }
 
 
 def _has_query_atoms(
@@ -371,6 +391,11 @@ def _train_categories(
         prior_mean = np.array([p[0] if p else base_mean[i] for i, p in enumerate(priors)])
         prior_stdev = np.array([p[1] if p else default_stdev for p in priors])
     online = training == "online"
+    squares = None
+    if online:  # AdaGrad's sums of squares, kept in the triplets from step to step
+        squares = np.array(
+            [(own[k].accumulator or 0.0) if k in own else 0.0 for k in keys], dtype=np.float64
+        )
     curvature = curvature_of(strategy)
     matrix_prior = None
     if curvature == "full":
@@ -391,6 +416,7 @@ def _train_categories(
         learning_rate=config.online_rate if online else None,
         curvature=curvature,
         prior_precision=matrix_prior,
+        accumulator=squares,
     )
     counts = evidence_counts(mln, databases, config.count_mode)
     precision = result.precision
@@ -400,11 +426,13 @@ def _train_categories(
         for j, key in enumerate(keys)
         if key in own and not mln.hard[j] and not result.unobserved[j]
     ]
+    accumulated = result.accumulator
     triplets = {
         keys[j]: Triplet(
             float(result.mln.weights[j]),
             float(counts[j]),
             None if precision is None else float(precision[j]),
+            None if accumulated is None else float(accumulated[j]),
         )
         for j in learned
     }

@@ -65,11 +65,14 @@ Kept = Literal["old", "new", "blend"]
 @dataclass(frozen=True, slots=True)
 class Triplet:
     """A formula's weight w and evidence count z (the formula is the key it is stored by),
-    and, for strategies that keep one (``laplace``), the precision of its weight."""
+    and, for strategies that keep one (``laplace``), the precision of its weight; in the
+    ``online`` and ``osl`` training modes, AdaGrad's sum of its squared gradients so far
+    (the learner keeps it whatever the strategy decides about the weight)."""
 
     weight: float
     count: float
     precision: float | None = None
+    accumulator: float | None = None
 
 
 class Strategy(Protocol):
@@ -170,7 +173,8 @@ class Laplace:
 
 @dataclass(frozen=True)
 class Online:
-    """The trained weight of an online step (a few AdaGrad steps from the stored weights)."""
+    """The trained weight of an online step (a few AdaGrad steps from the stored weights,
+    AdaGrad's sums of squared gradients carried from step to step in the triplets)."""
 
     name: str = "online"
     training: str = "online"

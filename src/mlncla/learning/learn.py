@@ -66,6 +66,8 @@ class LearningResult:
     # the whole matrix (rows and columns of the formulas not learned are 0)
     precision: NDArray[np.float64] | None = None
     precision_matrix: NDArray[np.float64] | None = None
+    # adagrad: each formula's sum of squared gradients at the end (NaN where not learned)
+    accumulator: NDArray[np.float64] | None = None
 
     def weights_table(self) -> list[LearnedWeight]:
         """Every formula with its learned weight and the '+' constants it was expanded with."""
@@ -141,6 +143,7 @@ def learn_weights(
     options: LearningOptions | None = None,
     fixed: Iterable[int] = (),
     prior_precision: ArrayLike | None = None,
+    accumulator: ArrayLike | None = None,
     progress: Callable[[int, float], None] | None = None,
     **overrides: Any,
 ) -> LearningResult:
@@ -161,6 +164,10 @@ def learn_weights(
         A symmetric positive definite matrix over all formulas: the prior on the learned
         weights is N(prior_mean, prior_precision^-1) (its rows and columns of the formulas
         not learned are ignored) instead of the independent N(mean, stdev^2).
+    accumulator
+        ``adagrad``: each formula's sum of squared gradients to start from (an online
+        learner's, kept from its earlier steps; entries of formulas not learned are
+        ignored); the result's ``accumulator`` is the sum at the end. None: zeros.
     progress
         Called as ``progress(iteration, objective)``.
 
@@ -193,7 +200,9 @@ def learn_weights(
     started = time.perf_counter()
     options = resolve(LearningOptions, options, overrides)
     with blas_threads(options.blas_threads):
-        return _learn(mln, databases, query, options, fixed, prior_precision, progress, started)
+        return _learn(
+            mln, databases, query, options, fixed, prior_precision, accumulator, progress, started
+        )
 
 
 def _learn(
@@ -203,6 +212,7 @@ def _learn(
     options: LearningOptions,
     fixed: Iterable[int],
     prior_precision: ArrayLike | None,
+    accumulator: ArrayLike | None,
     progress: Callable[[int, float], None] | None,
     started: float,
 ) -> LearningResult:
@@ -293,12 +303,27 @@ def _learn(
         matrix = given_matrix[np.ix_(free, free)]
     problem = Penalized(objective, initial, free, mean, stdev, matrix)
     rate = {} if options.learning_rate is None else {"learning_rate": options.learning_rate}
+    squares = None
+    if accumulator is not None:
+        given_squares = np.asarray(accumulator, dtype=np.float64)
+        if given_squares.shape != (n,) or not np.all(given_squares[free] >= 0):
+            raise MlnclaError(
+                f"accumulator must hold {n} sums of squares (one per formula, >= 0), got "
+                f"shape {given_squares.shape}"
+            )
+        squares = given_squares[free]
     stopping = OptimizerOptions(
         max_iterations=options.max_iterations,
         gradient_tolerance=options.gradient_tolerance,
+        accumulator=squares,
+        l1=options.l1_penalty,
         **rate,
     )
     found = optimize(problem, initial[free], stopping, progress)
+    final_squares = None
+    if found.accumulator is not None:
+        final_squares = np.full(n, np.nan)
+        final_squares[free] = found.accumulator
     weights = np.where(unobserved, given.weights, problem.expand(found.x))
     precision, precision_matrix = _precision(problem, found.x, n, options.curvature)
     learned = MLN(given.signature, given.templates, given.formulas, weights, given.hard)
@@ -314,6 +339,7 @@ def _learn(
         unobserved=tuple(bool(u) for u in unobserved),
         precision=precision,
         precision_matrix=precision_matrix,
+        accumulator=final_squares,
     )
 
 

@@ -15,7 +15,11 @@ a step is estimated from the gradients at both ends.
 * ``adagrad`` -- AdaGrad (Duchi, Hazan & Singer 2011), the weight update of online
   structure learning (OSL, Huynh & Mooney 2011): ``max_iterations`` steps
   x <- x + rate g / (sqrt(sum of g^2 so far) + 1e-8), the last iterate returned. A few
-  passes over new data from the current weights, not a run to the optimum.
+  passes over new data from the current weights, not a run to the optimum. The sum of
+  squares may start from a stored one (``OptimizerOptions.accumulator``: a stream's
+  earlier steps) and is returned; with ``l1`` > 0 each step is AdaGrad's forward-backward
+  (composite mirror descent) update with the L1 penalty l1 |x|: the gradient step above,
+  then x_i <- sign(x_i) max(|x_i| - rate l1 / (sqrt(sum of g_i^2) + 1e-8), 0).
 
 Each returns an :class:`OptimizerResult` with the objective after every iteration.
 
@@ -49,7 +53,11 @@ __all__ = ["OPTIMIZERS", "OptimizerOptions", "OptimizerResult"]
 class OptimizerOptions:
     max_iterations: int = 1000
     gradient_tolerance: float = 1e-6  # per weight, relative to its curvature (see above)
-    learning_rate: float = 0.01  # perceptron only
+    learning_rate: float = 0.01  # perceptron and adagrad only
+    # adagrad only: the sums of squared gradients to start from (None: zeros), and the
+    # L1 penalty of its forward-backward steps
+    accumulator: NDArray[np.float64] | None = None
+    l1: float = 0.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -59,6 +67,7 @@ class OptimizerResult:
     converged: bool = False
     iterations: int = 0
     gradient_norm: float = float("inf")
+    accumulator: NDArray[np.float64] | None = None  # adagrad: the sums of squares at the end
 
 
 Progress = Callable[[int, float], None] | None
@@ -247,18 +256,24 @@ def adagrad(
     progress: Progress = None,
 ) -> OptimizerResult:
     x = np.array(x0, dtype=np.float64)
-    squares = np.zeros_like(x)
+    given = options.accumulator
+    squares = np.zeros_like(x) if given is None else np.array(given, dtype=np.float64)
+    if squares.shape != x.shape:
+        raise ValueError(f"accumulator of shape {squares.shape} for {len(x)} weights")
     trace = []
     g = np.zeros_like(x)
     for iteration in range(1, options.max_iterations + 1):
         value, g = problem.value_and_gradient(x)
-        trace.append(value)
+        trace.append(value - options.l1 * float(np.abs(x).sum()))
         squares += g * g
-        x = x + options.learning_rate * g / (np.sqrt(squares) + 1e-8)
+        scale = options.learning_rate / (np.sqrt(squares) + 1e-8)
+        x = x + scale * g
+        if options.l1 > 0:
+            x = np.sign(x) * np.maximum(np.abs(x) - scale * options.l1, 0.0)
         if progress is not None:
             progress(iteration, value)
     norm = float(np.max(np.abs(g))) if len(g) else 0.0
-    return OptimizerResult(x, trace, False, options.max_iterations, norm)
+    return OptimizerResult(x, trace, False, options.max_iterations, norm, squares)
 
 
 OPTIMIZERS: Registry[Optimizer] = Registry("optimizer")

@@ -95,6 +95,9 @@ class LearningOptions:
         counts otherwise); ``"none"`` (default) skips it.
     learning_rate
         Step size of the fixed-rate optimizers (``perceptron``, ``adagrad``); None: 0.01.
+    l1_penalty
+        ``adagrad`` only: the L1 penalty l1 |w| of its forward-backward steps (OSL's), which
+        drives the weights the data does not support to exactly 0; 0 (default): none.
     blas_threads
         Threads BLAS may use while learning (default 1: its matrices are small, and more
         threads spin; see :mod:`mlncla.learning.threads`); None: as BLAS is configured.
@@ -121,6 +124,7 @@ class LearningOptions:
     seed: int = 0
     curvature: str = "none"
     learning_rate: float | None = None
+    l1_penalty: float = 0.0
     blas_threads: int | None = 1
     max_ground_atoms: int = MAX_GROUND_ATOMS
 
@@ -142,6 +146,7 @@ class LearningOptions:
             seed=Integer(),
             curvature=OneOf(*CURVATURES),
             learning_rate=Real(low=0.0, open_low=True, optional=True),
+            l1_penalty=Real(low=0.0),
             blas_threads=Integer(low=1, optional=True),
             max_ground_atoms=Integer(low=1),
         )

@@ -29,7 +29,13 @@ from mlncla.knowledge.learner import LearnerConfig
 from mlncla.store.connections import Connections, StoreHooks, StoreOptions
 from mlncla.store.errors import KnowledgeBaseDamagedError, KnowledgeBaseError
 from mlncla.store.rows import COLUMNS, StoredStep, meta_checksum
-from mlncla.store.schema import SCHEMA_VERSION, quick_check, read_meta, tables
+from mlncla.store.schema import (
+    CHECKSUMMED_FROM,
+    SCHEMA_VERSION,
+    quick_check,
+    read_meta,
+    tables,
+)
 
 __all__ = ["StepCheck", "Verification", "verify_file"]
 
@@ -120,7 +126,7 @@ def verify_file(path: str | Path, options: StoreOptions | None = None) -> Verifi
 
 
 def _check_meta(connections: Connections, problems: list[str]) -> bool:
-    """Check the tables and ``meta``; True if the file has checksums (version 5)."""
+    """Check the tables and ``meta``; True if the file has checksums (version 5 on)."""
     path = connections.path
     with connections.guard("verifying the knowledge base"):
         found = tables(connections.get())
@@ -136,7 +142,7 @@ def _check_meta(connections: Connections, problems: list[str]) -> bool:
             return False
         meta = read_meta(connections.get())
     version = meta.get("schema_version")
-    checksummed = version == str(SCHEMA_VERSION)
+    checksummed = version is not None and version.isdigit() and int(version) >= CHECKSUMMED_FROM
     if version is None or not version.isdigit() or int(version) > SCHEMA_VERSION:
         problems.append(f"the meta table: schema version {version!r}")
     elif checksummed and meta.get("checksum") != meta_checksum(meta.items()):

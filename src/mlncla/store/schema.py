@@ -1,6 +1,6 @@
 """The knowledge base's tables, in-place upgrades of older files, and the checks on opening.
 
-Schema (version 5)::
+Schema (version 6)::
 
     meta(key, value)                     schema_version, created, config (JSON), checksum
     steps(number, created, kind,         kind: init | learn | undo
@@ -25,6 +25,7 @@ from mlncla.store.errors import KnowledgeBaseError, damaged, truncation_note
 from mlncla.store.rows import COLUMNS, StoredStep, meta_checksum, read_step, row_checksum
 
 __all__ = [
+    "CHECKSUMMED_FROM",
     "SCHEMA",
     "SCHEMA_VERSION",
     "check_file",
@@ -36,7 +37,7 @@ __all__ = [
 
 log = logging.getLogger(__name__)
 
-SCHEMA_VERSION = 5
+SCHEMA_VERSION = 6
 
 SCHEMA = """
 CREATE TABLE meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
@@ -56,7 +57,10 @@ CREATE TABLE steps (
 # stored reports and knowledge as JSON text; version 3 stores them zlib-compressed (a
 # step's full report and snapshot shrink from about 480 KB to 30 KB), and reads both.
 # Version 4 adds deltas: older steps are all snapshots (depth 0). Version 5 adds the
-# checksums, computed on upgrade (_seal).
+# checksums, computed on upgrade (_seal). Version 6 stores AdaGrad's sums of squared
+# gradients in the triplets (a sixth entry, store.serialize): the tables are unchanged,
+# and a version-5 file reads as it is, but a reader of version 5 would drop the sums (and
+# a kept accumulator with them) on its next step, so it must refuse the file.
 _TO_4 = ("ALTER TABLE steps ADD COLUMN depth INTEGER NOT NULL DEFAULT 0",)
 _TO_5 = ("ALTER TABLE steps ADD COLUMN checksum TEXT NOT NULL DEFAULT ''",)
 _MIGRATE = {
@@ -69,7 +73,9 @@ _MIGRATE = {
     "2": (*_TO_4, *_TO_5),
     "3": (*_TO_4, *_TO_5),
     "4": _TO_5,
+    "5": (),
 }
+CHECKSUMMED_FROM = 5  # the first version whose rows carry checksums
 
 
 def read_meta(connection: sqlite3.Connection) -> dict[str, str]:
@@ -203,6 +209,11 @@ def _upgrade(connections: Connections) -> None:
         version = read_meta(connection).get("schema_version")
         for statement in _MIGRATE.get(str(version), ()):
             connection.execute(statement)
-        if version in _MIGRATE:
+        if version in _MIGRATE and int(version) < CHECKSUMMED_FROM:
             _seal(connection, connections.path)
+        elif version in _MIGRATE:  # its rows are checksummed already: only the version
+            connection.execute(
+                "UPDATE meta SET value = ? WHERE key = 'schema_version'", (str(SCHEMA_VERSION),)
+            )
+            write_meta_checksum(connection)
     log.info("%s upgraded to schema version %d", connections.path, SCHEMA_VERSION)

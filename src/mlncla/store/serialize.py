@@ -4,7 +4,9 @@ A snapshot holds the whole Knowledge List; :mod:`mlncla.store.deltas` writes onl
 step changed, with the same pieces (domains, declarations, categories) as below.
 
 A triplet is ``[formula, binding, weight, count]``, with a fifth entry, the precision,
-when its strategy keeps one (``laplace``); files without it read as before. A category's
+when its strategy keeps one (``laplace``), and a sixth, AdaGrad's sum of squared
+gradients, when an ``online`` or ``osl`` step trained it (the fifth is then ``null`` if
+there is no precision); shorter entries read as before. A category's
 full precision matrix (``laplace-full``), when it has one, is ``{"rows": [triplet
 positions], "values": base64 of the little-endian float64 matrix, row-major}``.
 """
@@ -60,12 +62,23 @@ def category_to_json(category: KnowledgeCategory) -> dict[str, Any]:
             for t in category.templates
         ],
         "triplets": [
-            [text, [list(pair) for pair in binding], t.weight, t.count]
-            + ([] if t.precision is None else [t.precision])
+            [text, [list(pair) for pair in binding], t.weight, t.count, *_extras(t)]
             for (text, binding), t in category.triplets.items()
         ],
         **_matrix_to_json(category),
     }
+
+
+def _extras(triplet: Triplet) -> list[float | None]:
+    """A triplet's optional entries: [precision, accumulator], trailing Nones left out."""
+    if triplet.accumulator is not None:
+        return [triplet.precision, triplet.accumulator]
+    return [] if triplet.precision is None else [triplet.precision]
+
+
+def _optional(rest: list[Any], position: int) -> float | None:
+    value = rest[position] if len(rest) > position else None
+    return None if value is None else float(value)
 
 
 def _matrix_to_json(category: KnowledgeCategory) -> dict[str, Any]:
@@ -149,7 +162,7 @@ def parse_knowledge(
         own: list[FormulaTemplate] = [next(templates) for _ in category["templates"]]
         triplets = {
             (text, tuple((pair[0], pair[1]) for pair in binding)): Triplet(
-                float(w), float(z), float(rest[0]) if rest else None
+                float(w), float(z), _optional(rest, 0), _optional(rest, 1)
             )
             for text, binding, w, z, *rest in category["triplets"]
         }
