@@ -209,6 +209,7 @@ def test_bad_training_options_are_refused() -> None:
     with pytest.raises(
         OptionError,
         match=r"^LearnerConfig.training must be one of None, 'category', 'joint', 'online', "
+        r"'osl', "
         r"got 'jont'",
     ) as raised:
         LearnerConfig(training="jont")

@@ -17,12 +17,15 @@ from mlncla.cli.options import (
     write_output,
     writing,
 )
+from mlncla.errors import InputFileError
 from mlncla.grounding import GroundingOptions
 from mlncla.inference import explain
 from mlncla.knowledge import COUNT_MODES, PRIOR_MEANS, STRATEGIES, TRAINING_MODES, LearnerConfig
 from mlncla.knowledge.functional import declare_functional
 from mlncla.knowledge.report import report_summary
+from mlncla.model.signature import Signature
 from mlncla.store import KnowledgeBase, StoreOptions, Verification, knowledge_to_json, verify_file
+from mlncla.structure.modes import parse_modes, resolve_modes
 from mlncla.syntax import load_database, load_mln, save_mln
 from mlncla.syntax.printer import format_declaration, format_formula
 
@@ -96,8 +99,16 @@ def register(commands: Any) -> None:
         default=None,
         choices=TRAINING_MODES,
         help="how a step trains the categories it touches: category (each alone, the paper's), "
-        "joint (together, the others fixed) or online (a few AdaGrad steps); default: the "
-        "strategy's own (laplace, laplace-full: joint; online: online; the others: category)",
+        "joint (together, the others fixed), online (a few AdaGrad steps) or osl (online "
+        "structure learning, docs/osl.md); default: the strategy's own (laplace, "
+        "laplace-full: joint; online: online; the others: category)",
+    )
+    init.add_argument(
+        "--modes",
+        type=Path,
+        default=None,
+        metavar="MODES",
+        help="osl: mode declarations, one 'mode Pred(+, #)' per line (docs/osl.md)",
     )
     init.add_argument(
         "--db",
@@ -166,6 +177,22 @@ def register(commands: Any) -> None:
     _register_verify(sub)
 
 
+def _read_modes(path: Path | None, signature: Signature) -> tuple[str, ...]:
+    """The mode lines of ``path``, checked (errors name the file, line and column)."""
+    if path is None:
+        return ()
+    try:
+        text = path.read_text(encoding="utf-8")
+    except OSError as error:
+        raise InputFileError(
+            f"cannot read the modes file {path}: {error.strerror or error}",
+            hint="check the path given to --modes",
+        ) from error
+    modes = parse_modes(text, str(path))
+    resolve_modes(modes, signature)
+    return tuple(mode.format() for mode in modes)
+
+
 def _init(args: argparse.Namespace) -> int:
     mln = load_mln(args.mln)
     databases = [load_database(path) for path in args.db]
@@ -184,6 +211,7 @@ def _init(args: argparse.Namespace) -> int:
         prior_stdev=args.prior_stdev,
         unit_clauses=args.unit_clauses,
         training=args.training,
+        modes=_read_modes(args.modes, mln.signature),
     )
     with KnowledgeBase.create(args.kb, mln, config) as kb:
         knowledge = kb.knowledge()

@@ -13,12 +13,13 @@ from mlncla.experiments.formulas import FormulasConfig, formulas_run
 from mlncla.experiments.paired import paired_differences
 from mlncla.experiments.plots import plot_results
 from mlncla.experiments.results import write_results
+from mlncla.experiments.rules import RulesConfig, rules_run
 from mlncla.experiments.runner import run_all
 from mlncla.experiments.trajectories import marginal_changes
 
 __all__ = ["EXPERIMENTS", "PRESETS", "run_experiment"]
 
-EXPERIMENTS = ("constants", "formulas", "marginals")
+EXPERIMENTS = ("constants", "formulas", "marginals", "rules")
 PAPER_STRATEGIES = ("naive", "conservative", "balanced")
 PRESETS: dict[str, dict[str, dict[str, Any]]] = {
     "constants": {
@@ -35,6 +36,11 @@ PRESETS: dict[str, dict[str, dict[str, Any]]] = {
         "paper": {"runs": 5},
         "quick": {"runs": 5},
         "smoke": {"runs": 1},
+    },
+    "rules": {
+        "paper": {"runs": 20},
+        "quick": {"runs": 3},
+        "smoke": {"runs": 1, "batch_structure": False, "templates": False},
     },
 }
 
@@ -105,9 +111,16 @@ def run_experiment(
     if runs is not None:
         options["runs"] = runs
     started = time.perf_counter()
-    config: ConstantsConfig | FormulasConfig
-    config = FormulasConfig(**options) if name == "formulas" else ConstantsConfig(**options)
-    function: Any = formulas_run if name == "formulas" else constants_run
+    config: ConstantsConfig | FormulasConfig | RulesConfig
+    function: Any
+    if name == "rules":
+        options.pop("zero_prior_strategies")
+        options.pop("training")
+        config, function = RulesConfig(**options), rules_run
+    elif name == "formulas":
+        config, function = FormulasConfig(**options), formulas_run
+    else:
+        config, function = ConstantsConfig(**options), constants_run
     outputs = run_all(
         function,
         config,
@@ -138,7 +151,9 @@ def run_experiment(
     }
     if pairs:
         results.update(marginal_changes(pairs))
-    if name != "formulas":
+    if name == "rules":
+        results["clause_summary"] = summarise(rows, ["learner", *keys], "clauses")
+    elif name != "formulas":
         results["baselines"] = batch_baselines(config.affordances, config.metric)
     results["timings"] = {
         "runs_s": runs_time,

@@ -211,6 +211,10 @@ def plot_results(results: dict[str, Any], folder: Path) -> list[Path]:
         return plot_formulas(results, folder)
     if experiment == "marginals":
         return plot_marginals(results, folder)
+    if experiment == "rules":
+        from mlncla.experiments.rules import plot_rules  # it imports this module
+
+        return plot_rules(results, folder)
     if experiment in ("batch-sizes", "noise", "scale", "missing"):
         from mlncla.experiments.study_plots import plot_study  # it imports this module
 

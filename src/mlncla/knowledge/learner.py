@@ -56,6 +56,7 @@ from mlncla.knowledge.knowledge_list import (
     merge_triplets,
     template_text,
 )
+from mlncla.knowledge.osl import mispredicted, new_clauses, retire, step_modes
 from mlncla.knowledge.report import FormulaChange, StepReport
 from mlncla.knowledge.strategies import (
     STRATEGIES,
@@ -90,6 +91,14 @@ class _Names(Rule):
 
     def describe(self) -> str:
         return "predicate names"
+
+
+class _Lines(Rule):
+    def allows(self, value: Any) -> bool:
+        return all(isinstance(line, str) for line in value)
+
+    def describe(self) -> str:
+        return "lines of text"
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -133,6 +142,18 @@ class LearnerConfig:
         (``laplace``: joint, ``online``: online, the paper's strategies: category).
         The defaults (rate 1, 3 passes) were chosen on the training objects only
         (``benchmarks/tune_online.py``: streams of 30, scored on the other 10).
+        ``"osl"``: online structure learning (:mod:`mlncla.knowledge.osl`, docs/osl.md):
+        clauses found by pathfinding from the query atoms the MAP state gets wrong, then
+        the online steps with the L1 penalty ``osl_l1`` on every weight.
+    modes
+        ``osl``: mode declaration lines (``mode IsA(+, #)``, :mod:`mlncla.structure.modes`);
+        a predicate without one gets the default (``#`` for declared domains, ``-`` else).
+    osl_max_literals, osl_max_paths, osl_max_clauses
+        ``osl``: the longest clause (literals), the paths followed from one wrong atom,
+        the clauses added in one step. Counts, so that a step never depends on time.
+    osl_l1, osl_min_weight
+        ``osl``: the L1 penalty of AdaGrad-FB, and the weight below which (in absolute
+        value) a single-formula clause the step trained is retired.
     """
 
     strategy: str = "balanced"
@@ -149,9 +170,17 @@ class LearnerConfig:
     training: str | None = None
     online_passes: int = 3
     online_rate: float = 1.0
+    modes: tuple[str, ...] = ()
+    osl_max_literals: int = 3
+    osl_max_paths: int = 200
+    osl_max_clauses: int = 300
+    osl_l1: float = 0.01
+    osl_min_weight: float = 0.01
+    osl_margin: float = 1.0
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "query", tuple(self.query))
+        object.__setattr__(self, "modes", tuple(self.modes))
         validate(
             self,
             strategy=OneOf(*STRATEGIES.names()),
@@ -168,6 +197,13 @@ class LearnerConfig:
             training=OneOf(None, *TRAINING_MODES),
             online_passes=Integer(low=1),
             online_rate=Real(low=0.0, open_low=True),
+            modes=_Lines(),
+            osl_max_literals=Integer(low=2, high=6),
+            osl_max_paths=Integer(low=1),
+            osl_max_clauses=Integer(low=0),
+            osl_l1=Real(low=0.0),
+            osl_min_weight=Real(low=0.0),
+            osl_margin=Real(low=0.0),
         )
 
     def describe(self) -> str:
@@ -262,13 +298,24 @@ def learning_step(
     trained: dict[FormulaKey, Triplet] = {}
     matrices: dict[int, PrecisionMatrix] = {}
     clauses: tuple[str, ...] = ()
-    if touched:
+    retired: tuple[str, ...] = ()
+    # OSL may learn from a step that reaches no category yet: its clauses make them.
+    osl = config.training_mode == "osl" and bool(db_predicates & set(config.query))
+    if touched or osl:
         atoms = sum(len(db) for db in databases)
-        if (
+        structure_rule = (
             config.structure_threshold is not None
             and known_fraction >= config.structure_threshold
             and atoms >= config.structure_min_atoms
-        ):
+        )
+        if osl:  # OSL learns clauses in every step
+            mode = "structure" if structure_rule else "weights"
+            grown, trained, matrices, clauses = _osl_step(grown, databases, config, strategy)
+            methods = {
+                c.index: "osl" for c in grown.categories if _query_of(grown, [c.index], config)
+            }
+            touched = tuple(methods)
+        elif structure_rule:
             mode = "structure"
             grown, trained, clauses = _structure_step(grown, touched, databases, config, strategy)
             methods = dict.fromkeys(touched, "structure")
@@ -297,6 +344,8 @@ def learning_step(
     )
     merged_triplets = _keep_accumulators(merged_triplets, trained)
     result = grown.with_triplets(merged_triplets).with_precision_matrices(matrices)
+    if config.training_mode == "osl" and trained:
+        result, retired = retire(result, trained, config.osl_min_weight)
     report = StepReport(
         mode=mode,
         known={
@@ -319,6 +368,7 @@ def learning_step(
         methods=methods,
         formulas=_changes(knowledge, result, touched, trained, decisions),
         clauses_added=clauses,
+        clauses_retired=retired,
         declarations_changed=block_changes(knowledge.signature, elements.signature),
         wall_time=time.perf_counter() - started,
     )
@@ -390,7 +440,7 @@ def _train_categories(
         base_mean = np.array(mln.weights) if config.prior_mean == "stored" else np.zeros(len(keys))
         prior_mean = np.array([p[0] if p else base_mean[i] for i, p in enumerate(priors)])
         prior_stdev = np.array([p[1] if p else default_stdev for p in priors])
-    online = training == "online"
+    online = training in ("online", "osl")
     squares = None
     if online:  # AdaGrad's sums of squares, kept in the triplets from step to step
         squares = np.array(
@@ -417,6 +467,7 @@ def _train_categories(
         curvature=curvature,
         prior_precision=matrix_prior,
         accumulator=squares,
+        l1_penalty=config.osl_l1 if training == "osl" else 0.0,
     )
     counts = evidence_counts(mln, databases, config.count_mode)
     precision = result.precision
@@ -445,6 +496,34 @@ def _train_categories(
                 tuple(keys[j] for j in rows), result.precision_matrix[np.ix_(rows, rows)].copy()
             )
     return method, triplets, matrices
+
+
+def _osl_step(
+    knowledge: KnowledgeList,
+    databases: Sequence[Database],
+    config: LearnerConfig,
+    strategy: Strategy,
+) -> tuple[KnowledgeList, dict[FormulaKey, Triplet], dict[int, PrecisionMatrix], tuple[str, ...]]:
+    """OSL (:mod:`mlncla.knowledge.osl`): new clauses from the wrong MAP atoms, then every
+    category with a query predicate trained jointly by AdaGrad-FB with L1."""
+    modes = step_modes(config.modes, knowledge.signature)
+    wrong = mispredicted(
+        knowledge, databases, config.query, config.exact_max_atoms, config.osl_margin
+    )
+    templates = new_clauses(
+        knowledge,
+        databases,
+        wrong,
+        modes,
+        config.query,
+        max_literals=config.osl_max_literals,
+        max_paths=config.osl_max_paths,
+        max_clauses=config.osl_max_clauses,
+    )
+    grown = knowledge.with_templates(templates, strategy) if templates else knowledge
+    group = [c.index for c in grown.categories if _query_of(grown, [c.index], config)]
+    _, trained, matrices = _train_categories(grown, group, databases, config, strategy, "osl")
+    return grown, trained, matrices, tuple(format_formula(t.formula) for t in templates)
 
 
 def _prior_matrix(

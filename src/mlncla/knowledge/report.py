@@ -31,11 +31,12 @@ class StepReport:
     categories_touched: tuple[int, ...]
     categories_created: tuple[int, ...]
     categories_merged: tuple[tuple[int, int], ...]  # (merged away, into)
-    methods: dict[int, str]  # per touched category: discriminative / generative / structure
+    methods: dict[int, str]  # per touched category: discriminative / generative / structure / osl
     # reached by the step's predicates but without any atom of their query predicates
     categories_untrained: tuple[int, ...] = ()
     formulas: tuple[FormulaChange, ...] = ()
     clauses_added: tuple[str, ...] = ()
+    clauses_retired: tuple[str, ...] = ()  # osl: clauses trained to |w| < its threshold
     # "P(a, b) -> P(a, b!)" per predicate whose '!' (functional block) the step changed
     declarations_changed: tuple[str, ...] = ()
     wall_time: float = 0.0
@@ -52,6 +53,7 @@ class StepReport:
         data["categories_created"] = list(self.categories_created)
         data["categories_untrained"] = list(self.categories_untrained)
         data["clauses_added"] = list(self.clauses_added)
+        data["clauses_retired"] = list(self.clauses_retired)
         data["declarations_changed"] = list(self.declarations_changed)
         return data
 
@@ -88,6 +90,8 @@ def report_summary(report: Mapping[str, Any]) -> str:
         parts.append(f"merged {merged}")
     if report["clauses_added"]:
         parts.append(f"{len(report['clauses_added'])} clauses added")
+    if report.get("clauses_retired"):
+        parts.append(f"{len(report['clauses_retired'])} clauses retired")
     if report.get("declarations_changed"):
         parts.append(f"declarations changed: {', '.join(report['declarations_changed'])}")
     parts.append(f"{report['wall_time'] * 1000:.0f} ms")

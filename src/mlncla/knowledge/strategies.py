@@ -57,7 +57,7 @@ __all__ = [
     "training_of",
 ]
 
-TRAINING_MODES = ("category", "joint", "online")
+TRAINING_MODES = ("category", "joint", "online", "osl")
 
 Kept = Literal["old", "new", "blend"]
 
