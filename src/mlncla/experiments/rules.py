@@ -48,6 +48,7 @@ class RulesConfig(LearnerSettings):
     batch_size: int = 5
     strategies: tuple[str, ...] = RULES_STRATEGIES
     max_literals: int = 2  # OSL's clauses: one evidence literal and the affordance
+    objects: int = 0  # stream only the first this many of each order (0: all)
     batch_structure: bool = True
     templates: bool = True
 
@@ -58,6 +59,7 @@ class RulesConfig(LearnerSettings):
             runs=Integer(low=1),
             batch_size=Integer(low=1),
             max_literals=Integer(low=2, high=6),
+            objects=Integer(low=0),
             batch_structure=Flag(),
             templates=Flag(),
         )
@@ -72,6 +74,7 @@ def rules_run(config: RulesConfig, run: int) -> dict[str, Any]:
     data = dataset(config.affordances)
     rng = np.random.default_rng([config.seed, run])
     order = [str(o) for o in rng.permutation(np.array(data.train_objects, dtype=object))]
+    order = order[: config.objects or None]
     steps = [order[i : i + config.batch_size] for i in range(0, len(order), config.batch_size)]
     truth = data.true_atoms()
     rows: list[dict[str, Any]] = []

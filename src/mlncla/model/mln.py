@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from functools import lru_cache
 from typing import TypeVar
 
 import numpy as np
@@ -45,11 +46,18 @@ class FormulaTemplate:
 
     @property
     def plus_variables(self) -> tuple[str, ...]:
-        return plus_variables(self.formula)
+        return _plus_variables(self.formula)
 
     @property
     def initial_weight(self) -> float:
         return 0.0 if self.weight is None or self.hard else float(self.weight)
+
+
+@lru_cache(maxsize=1 << 16)
+def _plus_variables(formula: Formula) -> tuple[str, ...]:
+    # Asked for every template at every grounding and expansion: a knowledge base of
+    # thousands of learned clauses would walk their formulas tens of thousands of times.
+    return plus_variables(formula)
 
 
 def unit_template(predicate: PredicateDecl, weight: float | None = None) -> FormulaTemplate:
