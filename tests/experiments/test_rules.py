@@ -14,7 +14,7 @@ from mlncla.experiments.rules import RulesConfig, rules_run
 from mlncla.options import OptionError
 
 CONFIG = RulesConfig(
-    runs=1, strategies=("naive",), objects=8, batch_size=4, batch_structure=False, templates=False
+    runs=1, strategies=("naive",), objects=8, batch_size=4, batch_structure_runs=0, templates=False
 )
 
 

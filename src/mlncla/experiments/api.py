@@ -38,9 +38,9 @@ PRESETS: dict[str, dict[str, dict[str, Any]]] = {
         "smoke": {"runs": 1},
     },
     "rules": {
-        "paper": {"runs": 20},
-        "quick": {"runs": 3},
-        "smoke": {"runs": 1, "batch_structure": False, "templates": False},
+        "paper": {"runs": 20, "batch_structure_runs": 5},
+        "quick": {"runs": 3, "batch_structure_runs": 1},
+        "smoke": {"runs": 1, "batch_structure_runs": 0, "templates": False},
     },
 }
 

@@ -49,7 +49,10 @@ class RulesConfig(LearnerSettings):
     strategies: tuple[str, ...] = RULES_STRATEGIES
     max_literals: int = 2  # OSL's clauses: one evidence literal and the affordance
     objects: int = 0  # stream only the first this many of each order (0: all)
-    batch_structure: bool = True
+    # the templates' all-known step: a Kok & Domingos search over 1,414 formulas, bounded
+    # (about 5 s of CPU at 500 candidates; the learner's default 20,000 takes minutes)
+    structure_max_scored: int = 500
+    batch_structure_runs: int = 1  # runs that also re-run batch structure learning
     templates: bool = True
 
     def __post_init__(self) -> None:
@@ -60,7 +63,8 @@ class RulesConfig(LearnerSettings):
             batch_size=Integer(low=1),
             max_literals=Integer(low=2, high=6),
             objects=Integer(low=0),
-            batch_structure=Flag(),
+            structure_max_scored=Integer(low=1),
+            batch_structure_runs=Integer(low=0),
             templates=Flag(),
         )
 
@@ -108,7 +112,11 @@ def rules_run(config: RulesConfig, run: int) -> dict[str, Any]:
         learners.append((f"OSL-{strategy}", CumulativeLearner(empty, osl)))
     if config.templates:
         for strategy in config.strategies:
-            reference = LearnerConfig(strategy=strategy, query=(data.query,))
+            reference = LearnerConfig(
+                strategy=strategy,
+                query=(data.query,),
+                structure_max_scored=config.structure_max_scored,
+            )
             learners.append(
                 (f"templates-{strategy}", CumulativeLearner.from_mln(data.mln, reference))
             )
@@ -123,7 +131,7 @@ def rules_run(config: RulesConfig, run: int) -> dict[str, Any]:
             seen = min(k * config.batch_size, len(order))
             formulas = len(learner.to_mln().formulas)
             record(label, k, seen, auc, formulas, seconds, report.mode)
-    if config.batch_structure:
+    if run < config.batch_structure_runs:
         for k in range(1, len(steps) + 1):
             seen_objects = order[: k * config.batch_size]
             started = time.perf_counter()

@@ -2,7 +2,7 @@
 builds its clauses (Huynh & Mooney 2011, "Online Structure Learning for Markov Logic
 Networks"), guided by mode declarations (:mod:`mlncla.structure.modes`)::
 
-    paths <- {[]};  C <- the + / - constants of the query atom q
+    paths <- {[]} (the empty path: the unit clause q);  C <- the + / - constants of q
     for length 1 .. max_literals - 1 (breadth first, each set of atoms once):
         extend every path by each true evidence atom a not on it whose + constants are
             all on the path and which shares a + / - constant with it
@@ -107,7 +107,8 @@ def find_clauses(
     max_paths: int = 1000,
 ) -> list[Clause]:
     """The clauses of the paths from the mispredicted ``head`` (whose true value is
-    ``truth``) through the true evidence ``atoms``, shortest first, each once.
+    ``truth``) through the true evidence ``atoms``, shortest first (the unit clause of the
+    head first), each once.
 
     >>> from mlncla.model.signature import Domain, PredicateDecl, Signature
     >>> signature = Signature((Domain("t", ("X1", "X2", "Y1")),), (PredicateDecl("A", ("t",)),
@@ -115,7 +116,7 @@ def find_clauses(
     >>> modes = {"A": ("+",), "R": ("-", "+"), "B": ("+",)}
     >>> atoms = [("R", ("X1", "Y1")), ("A", ("X1",)), ("A", ("X2",))]
     >>> [c.format(signature) for c in find_clauses(("B", ("Y1",)), True, atoms, modes)]
-    ['!R(t2, t) v B(t)', '!A(t) v !R(t, t2) v B(t2)']
+    ['B(t)', '!R(t2, t) v B(t)', '!A(t) v !R(t, t2) v B(t2)']
     """
     paths = [(), *_paths(head, atoms, modes, max(max_literals - 1, 0), max_paths)]
     clauses: dict[Clause, None] = {}
