@@ -7,7 +7,7 @@ from typing import Any
 
 import pytest
 
-from mlncla.experiments.api import PRESETS
+from mlncla.experiments.api import PRESETS, run_experiment
 from mlncla.experiments.common import summarise
 from mlncla.experiments.plots import plot_results
 from mlncla.experiments.rules import RulesConfig, rules_run
@@ -49,5 +49,7 @@ def test_the_figure_is_drawn_from_the_summaries(output: dict[str, Any], tmp_path
 
 def test_the_presets_and_bad_options() -> None:
     assert set(PRESETS["rules"]) == {"paper", "quick", "smoke"}
+    with pytest.raises(OptionError, match=r"^the rules experiment sets its learners' training"):
+        run_experiment("rules", preset="smoke", training=["joint"], progress=False)
     with pytest.raises(OptionError, match=r"^RulesConfig.max_literals must be an integer"):
         RulesConfig(max_literals=1)

@@ -1,4 +1,4 @@
-"""``mlncla experiment constants|formulas|marginals|plot``: the paper's experiments; and
+"""``mlncla experiment constants|formulas|marginals|rules|plot``: the paper's experiments; and
 ``batch-sizes|noise|scale|missing``, the studies beyond it."""
 
 from __future__ import annotations

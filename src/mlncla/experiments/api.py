@@ -16,6 +16,7 @@ from mlncla.experiments.results import write_results
 from mlncla.experiments.rules import RulesConfig, rules_run
 from mlncla.experiments.runner import run_all
 from mlncla.experiments.trajectories import marginal_changes
+from mlncla.options import OptionError
 
 __all__ = ["EXPERIMENTS", "PRESETS", "run_experiment"]
 
@@ -114,6 +115,12 @@ def run_experiment(
     config: ConstantsConfig | FormulasConfig | RulesConfig
     function: Any
     if name == "rules":
+        if tuple(training) != ("default",) or zero_prior:
+            raise OptionError(
+                "the rules experiment sets its learners' training itself (osl, and the "
+                "templates' own): training and zero_prior are options of the others",
+                hint="leave out --training and --zero-prior-comparison",
+            )
         options.pop("zero_prior_strategies")
         options.pop("training")
         config, function = RulesConfig(**options), rules_run

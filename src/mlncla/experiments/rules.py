@@ -105,6 +105,8 @@ def rules_run(config: RulesConfig, run: int) -> dict[str, Any]:
         osl = LearnerConfig(
             strategy=strategy,
             query=(data.query,),
+            count_mode=config.count_mode,
+            prior_mean=config.prior_mean,
             training="osl",
             osl_max_literals=config.max_literals,
         )
@@ -115,6 +117,9 @@ def rules_run(config: RulesConfig, run: int) -> dict[str, Any]:
             reference = LearnerConfig(
                 strategy=strategy,
                 query=(data.query,),
+                count_mode=config.count_mode,
+                prior_mean=config.prior_mean,
+                unit_clauses=config.unit_clauses,
                 structure_max_scored=config.structure_max_scored,
             )
             learners.append(
