@@ -13,6 +13,7 @@ from mlncla.cli import main
 from mlncla.errors import ArityError, MlnclaError, MlnSyntaxError, UndeclaredPredicateError
 from mlncla.knowledge import CumulativeLearner, KnowledgeList, LearnerConfig
 from mlncla.model import MLN, Database, GroundLiteral
+from mlncla.model.signature import Signature
 from mlncla.structure.clauses import Clause
 from mlncla.structure.modes import parse_modes, resolve_modes
 from mlncla.syntax import format_formula, parse_mln
@@ -181,3 +182,16 @@ def test_osl_without_query_predicates_is_refused() -> None:
     report = learner.learn(evidence=_stream(1)[0])
     assert report.mode == "none"  # without a query predicate there is nothing to predict
     assert isinstance(MLN.from_templates(declarations.signature, []), MLN)
+
+
+def test_retiring_keeps_the_predicates_unit_clauses() -> None:
+    config = LearnerConfig(
+        query=("B",), training="osl", modes=MODES, osl_min_weight=100.0
+    )  # every trained clause falls below the threshold
+    learner = CumulativeLearner(KnowledgeList(Signature()), config)
+    learner.learn(mln=parse_mln(MODEL))  # new declarations only: a unit clause per predicate
+    units = {format_formula(f.formula) for f in learner.to_mln().formulas}
+    assert units == {"A(a1)", "R(a1, a2)", "B(a1)", "C(a1)"}
+    report = learner.learn(evidence=_stream(1)[0])
+    assert report.clauses_added and set(report.clauses_retired) == set(report.clauses_added)
+    assert {format_formula(f.formula) for f in learner.to_mln().formulas} == units

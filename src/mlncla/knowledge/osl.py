@@ -32,7 +32,7 @@ from mlncla.errors import MlnclaError
 from mlncla.inference import infer
 from mlncla.knowledge.elements import working_signature
 from mlncla.knowledge.knowledge_list import FormulaKey, KnowledgeList, template_text
-from mlncla.logic.formula import Atom, Constant
+from mlncla.logic.formula import Atom, Constant, Variable
 from mlncla.model.evidence import Database
 from mlncla.model.mln import MLN, FormulaTemplate, MLNFormula
 from mlncla.model.signature import Signature
@@ -196,13 +196,20 @@ def _flipped(clause: Clause, query: set[str]) -> Clause:
     return Clause(literals).canonical()
 
 
+def _is_predicate_unit(template: FormulaTemplate) -> bool:
+    """``P(x1, ..., xn)``: a predicate's unit clause (its base rate), never retired."""
+    formula = template.formula
+    return isinstance(formula, Atom) and all(isinstance(a, Variable) for a in formula.args)
+
+
 def retire(
     knowledge: KnowledgeList,
     trained: Mapping[FormulaKey, object],
     min_weight: float,
 ) -> tuple[KnowledgeList, tuple[str, ...]]:
     """Remove the clauses the step trained to |w| < ``min_weight``: single-formula soft
-    templates (a ``+`` template or a unit clause stays), with their triplets."""
+    templates (a ``+`` template or a predicate's unit clause ``P(x, y)`` stays), with
+    their triplets."""
     retired: list[str] = []
     categories = []
     for category in knowledge.categories:
@@ -214,6 +221,7 @@ def retire(
             if (
                 not template.hard
                 and not template.plus_variables
+                and not _is_predicate_unit(template)
                 and key in trained
                 and triplet is not None
                 and not abs(triplet.weight) >= min_weight
