@@ -171,7 +171,7 @@ def test_cli_runs_chosen_strategies_in_chosen_training_modes(
     capsys.readouterr()
     with pytest.raises(SystemExit):
         main([*arguments, "--training", "jointly"])
-    assert "unknown training mode 'jointly' (valid: default, category, joint, online)" in (
+    assert "unknown training mode 'jointly' (valid: default, category, joint, online, osl)" in (
         capsys.readouterr().err
     )
     assert main([*arguments, "--strategies", "laplas"]) == 1
