@@ -13,12 +13,14 @@ from mlncla.experiments.formulas import FormulasConfig, formulas_run
 from mlncla.experiments.paired import paired_differences
 from mlncla.experiments.plots import plot_results
 from mlncla.experiments.results import write_results
+from mlncla.experiments.rules import RulesConfig, rules_run
 from mlncla.experiments.runner import run_all
 from mlncla.experiments.trajectories import marginal_changes
+from mlncla.options import OptionError
 
 __all__ = ["EXPERIMENTS", "PRESETS", "run_experiment"]
 
-EXPERIMENTS = ("constants", "formulas", "marginals")
+EXPERIMENTS = ("constants", "formulas", "marginals", "rules")
 PAPER_STRATEGIES = ("naive", "conservative", "balanced")
 PRESETS: dict[str, dict[str, dict[str, Any]]] = {
     "constants": {
@@ -35,6 +37,11 @@ PRESETS: dict[str, dict[str, dict[str, Any]]] = {
         "paper": {"runs": 5},
         "quick": {"runs": 5},
         "smoke": {"runs": 1},
+    },
+    "rules": {
+        "paper": {"runs": 20, "batch_structure_runs": 5},
+        "quick": {"runs": 3, "batch_structure_runs": 1},
+        "smoke": {"runs": 1, "batch_structure_runs": 0, "templates": False},
     },
 }
 
@@ -105,9 +112,22 @@ def run_experiment(
     if runs is not None:
         options["runs"] = runs
     started = time.perf_counter()
-    config: ConstantsConfig | FormulasConfig
-    config = FormulasConfig(**options) if name == "formulas" else ConstantsConfig(**options)
-    function: Any = formulas_run if name == "formulas" else constants_run
+    config: ConstantsConfig | FormulasConfig | RulesConfig
+    function: Any
+    if name == "rules":
+        if tuple(training) != ("default",) or zero_prior:
+            raise OptionError(
+                "the rules experiment sets its learners' training itself (osl, and the "
+                "templates' own): training and zero_prior are options of the others",
+                hint="leave out --training and --zero-prior-comparison",
+            )
+        options.pop("zero_prior_strategies")
+        options.pop("training")
+        config, function = RulesConfig(**options), rules_run
+    elif name == "formulas":
+        config, function = FormulasConfig(**options), formulas_run
+    else:
+        config, function = ConstantsConfig(**options), constants_run
     outputs = run_all(
         function,
         config,
@@ -138,7 +158,9 @@ def run_experiment(
     }
     if pairs:
         results.update(marginal_changes(pairs))
-    if name != "formulas":
+    if name == "rules":
+        results["clause_summary"] = summarise(rows, ["learner", *keys], "clauses")
+    elif name != "formulas":
         results["baselines"] = batch_baselines(config.affordances, config.metric)
     results["timings"] = {
         "runs_s": runs_time,

@@ -22,6 +22,14 @@ class _Names(Rule):
         return "predicate names"
 
 
+class _Lines(Rule):
+    def allows(self, value: Any) -> bool:
+        return all(isinstance(line, str) for line in value)
+
+    def describe(self) -> str:
+        return "lines of text"
+
+
 @dataclass(frozen=True, kw_only=True)
 class LearnerConfig:
     """How the cumulative learner learns.
@@ -58,8 +66,26 @@ class LearnerConfig:
         paper's: each one alone, as a standalone MLN), ``"joint"`` (together, in one MLN
         with every other category's formulas fixed at their stored weights) or
         ``"online"`` (as joint, ``online_passes`` AdaGrad steps of size ``online_rate``
-        from the stored weights). ``None``: the strategy's default (``laplace``: joint,
-        ``online``: online, the paper's strategies: category).
+        from the stored weights, AdaGrad's per-formula sums of squared gradients kept in
+        the knowledge base from step to step). ``None``: the strategy's default
+        (``laplace``: joint, ``online``: online, the paper's strategies: category).
+        The defaults (rate 1, 3 passes) were chosen on the training objects only
+        (``benchmarks/tune_online.py``: streams of 30, scored on the other 10).
+        ``"osl"``: online structure learning (:mod:`mlncla.knowledge.osl`, docs/osl.md):
+        clauses found by pathfinding from the query atoms the MAP state gets wrong, then
+        the online steps with the L1 penalty ``osl_l1`` on every weight.
+    modes
+        ``osl``: mode declaration lines (``mode IsA(+, #)``, :mod:`mlncla.structure.modes`);
+        a predicate without one gets the default (``#`` for declared domains, ``-`` else).
+    osl_max_literals, osl_max_paths, osl_max_clauses
+        ``osl``: the longest clause (literals), the paths followed from one wrong atom,
+        the clauses added in one step. Counts, so that a step never depends on time.
+    osl_l1, osl_min_weight
+        ``osl``: the L1 penalty of AdaGrad-FB, and the weight below which (in absolute
+        value) a single-formula clause the step trained is retired.
+    osl_margin
+        ``osl``: the margin of the loss-augmented MAP state that finds the wrong atoms
+        (0: the plain MAP state).
     """
 
     strategy: str = "balanced"
@@ -74,12 +100,22 @@ class LearnerConfig:
     max_iterations: int = 1000
     exact_max_atoms: int = 12
     training: str | None = None
-    online_passes: int = 5
-    online_rate: float = 0.5
+    online_passes: int = 3
+    online_rate: float = 1.0
+    modes: tuple[str, ...] = ()
+    osl_max_literals: int = 3
+    osl_max_paths: int = 200
+    osl_max_clauses: int = 300
+    osl_l1: float = 0.01
+    osl_min_weight: float = 0.01
+    osl_margin: float = 1.0
 
     def __post_init__(self) -> None:
         object.__setattr__(
             self, "query", sequence(self.query, "LearnerConfig.query", of="predicate names")
+        )
+        object.__setattr__(
+            self, "modes", sequence(self.modes, "LearnerConfig.modes", of="mode lines")
         )
         validate(
             self,
@@ -97,6 +133,13 @@ class LearnerConfig:
             training=OneOf(None, *TRAINING_MODES),
             online_passes=Integer(low=1),
             online_rate=Real(low=0.0, open_low=True),
+            modes=_Lines(),
+            osl_max_literals=Integer(low=2, high=6),
+            osl_max_paths=Integer(low=1),
+            osl_max_clauses=Integer(low=0),
+            osl_l1=Real(low=0.0),
+            osl_min_weight=Real(low=0.0),
+            osl_margin=Real(low=0.0),
         )
 
     def describe(self) -> str:

@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
+from dataclasses import replace
 from functools import lru_cache
 
 import numpy as np
@@ -52,6 +53,7 @@ from mlncla.knowledge.knowledge_list import (
     merge_triplets,
     template_text,
 )
+from mlncla.knowledge.osl import mispredicted, new_clauses, retire, step_modes
 from mlncla.knowledge.report import FormulaChange, StepReport
 from mlncla.knowledge.strategies import (
     TRAINING_MODES,
@@ -133,13 +135,24 @@ def learning_step(
     trained: dict[FormulaKey, Triplet] = {}
     matrices: dict[int, PrecisionMatrix] = {}
     clauses: tuple[str, ...] = ()
-    if touched:
+    retired: tuple[str, ...] = ()
+    # OSL may learn from a step that reaches no category yet: its clauses make them.
+    osl = config.training_mode == "osl" and bool(db_predicates & set(config.query))
+    if touched or osl:
         atoms = sum(len(db) for db in databases)
-        if (
+        structure_rule = (
             config.structure_threshold is not None
             and known_fraction >= config.structure_threshold
             and atoms >= config.structure_min_atoms
-        ):
+        )
+        if osl:  # OSL learns clauses in every step
+            mode = "structure" if structure_rule else "weights"
+            grown, trained, matrices, clauses = _osl_step(grown, databases, config, strategy)
+            methods = {
+                c.index: "osl" for c in grown.categories if _query_of(grown, [c.index], config)
+            }
+            touched = tuple(methods)
+        elif structure_rule:
             mode = "structure"
             grown, trained, clauses = _structure_step(grown, touched, databases, config, strategy)
             methods = dict.fromkeys(touched, "structure")
@@ -166,7 +179,10 @@ def learning_step(
     merged_triplets, decisions = merge_triplets(
         {k: old_triplets[k] for k in trained if k in old_triplets}, trained, strategy
     )
+    merged_triplets = _keep_accumulators(merged_triplets, trained)
     result = grown.with_triplets(merged_triplets).with_precision_matrices(matrices)
+    if config.training_mode == "osl" and trained:
+        result, retired = retire(result, trained, config.osl_min_weight)
     report = StepReport(
         mode=mode,
         known={
@@ -189,10 +205,27 @@ def learning_step(
         methods=methods,
         formulas=_changes(knowledge, result, touched, trained, decisions),
         clauses_added=clauses,
+        clauses_retired=retired,
         declarations_changed=block_changes(knowledge.signature, elements.signature),
         wall_time=time.perf_counter() - started,
     )
     return result, report
+
+
+def _keep_accumulators(
+    merged: dict[FormulaKey, Triplet], trained: dict[FormulaKey, Triplet]
+) -> dict[FormulaKey, Triplet]:
+    """The merged triplets with the trained ones' AdaGrad sums of squares: the optimizer's
+    state, not knowledge a strategy weighs (whichever weight it keeps, the gradients
+    were seen)."""
+    return {
+        key: (
+            triplet
+            if trained.get(key) is None or trained[key].accumulator is None
+            else replace(triplet, accumulator=trained[key].accumulator)
+        )
+        for key, triplet in merged.items()
+    }
 
 
 def _has_query_atoms(
@@ -244,7 +277,12 @@ def _train_categories(
         base_mean = np.array(mln.weights) if config.prior_mean == "stored" else np.zeros(len(keys))
         prior_mean = np.array([p[0] if p else base_mean[i] for i, p in enumerate(priors)])
         prior_stdev = np.array([p[1] if p else default_stdev for p in priors])
-    online = training == "online"
+    online = training in ("online", "osl")
+    squares = None
+    if online:  # AdaGrad's sums of squares, kept in the triplets from step to step
+        squares = np.array(
+            [(own[k].accumulator or 0.0) if k in own else 0.0 for k in keys], dtype=np.float64
+        )
     curvature = curvature_of(strategy)
     matrix_prior = None
     if curvature == "full":
@@ -265,6 +303,8 @@ def _train_categories(
         learning_rate=config.online_rate if online else None,
         curvature=curvature,
         prior_precision=matrix_prior,
+        accumulator=squares,
+        l1_penalty=config.osl_l1 if training == "osl" else 0.0,
     )
     counts = evidence_counts(mln, databases, config.count_mode)
     precision = result.precision
@@ -274,11 +314,13 @@ def _train_categories(
         for j, key in enumerate(keys)
         if key in own and not mln.hard[j] and not result.unobserved[j]
     ]
+    accumulated = result.accumulator
     triplets = {
         keys[j]: Triplet(
             float(result.mln.weights[j]),
             float(counts[j]),
             None if precision is None else float(precision[j]),
+            None if accumulated is None else float(accumulated[j]),
         )
         for j in learned
     }
@@ -291,6 +333,34 @@ def _train_categories(
                 tuple(keys[j] for j in rows), result.precision_matrix[np.ix_(rows, rows)].copy()
             )
     return method, triplets, matrices
+
+
+def _osl_step(
+    knowledge: KnowledgeList,
+    databases: Sequence[Database],
+    config: LearnerConfig,
+    strategy: Strategy,
+) -> tuple[KnowledgeList, dict[FormulaKey, Triplet], dict[int, PrecisionMatrix], tuple[str, ...]]:
+    """OSL (:mod:`mlncla.knowledge.osl`): new clauses from the wrong MAP atoms, then every
+    category with a query predicate trained jointly by AdaGrad-FB with L1."""
+    modes = step_modes(config.modes, knowledge.signature)
+    wrong = mispredicted(
+        knowledge, databases, config.query, config.exact_max_atoms, config.osl_margin
+    )
+    templates = new_clauses(
+        knowledge,
+        databases,
+        wrong,
+        modes,
+        config.query,
+        max_literals=config.osl_max_literals,
+        max_paths=config.osl_max_paths,
+        max_clauses=config.osl_max_clauses,
+    )
+    grown = knowledge.with_templates(templates, strategy) if templates else knowledge
+    group = [c.index for c in grown.categories if _query_of(grown, [c.index], config)]
+    _, trained, matrices = _train_categories(grown, group, databases, config, strategy, "osl")
+    return grown, trained, matrices, tuple(format_formula(t.formula) for t in templates)
 
 
 def _prior_matrix(
