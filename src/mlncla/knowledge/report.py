@@ -182,6 +182,7 @@ class StepReport:
             categories_untrained=tuple(data.get("categories_untrained", ())),
             formulas=tuple(FormulaChange(**row) for row in data.get("formulas", ())),
             clauses_added=tuple(data.get("clauses_added", ())),
+            clauses_retired=tuple(data.get("clauses_retired", ())),
             declarations_changed=tuple(data.get("declarations_changed", ())),
             wall_time=float(data.get("wall_time", 0.0)),
             inputs=dict(data.get("inputs", {})),
