@@ -176,7 +176,9 @@ def test_piecewise_flip_deltas_equal_the_whole_network_twin(model: str, seed: in
     except HardConstraintError as error:
         with pytest.raises(HardConstraintError) as raised:
             _flip_deltas(mln, world)
-        assert str(raised.value) == str(error)
+        # the same formula, at the same place (grounding may also name the atoms)
+        assert raised.value.span == error.span
+        assert raised.value.message.split("'")[1] == error.message.split("'")[1]
         return
     found = _flip_deltas(mln, world)
     assert _summed(*found[:3]) == _summed(*expected[:3])

@@ -226,7 +226,7 @@ def test_a_version_5_file_opens_upgraded_and_an_online_step_then_keeps_its_sums(
     steps = [parse_database(t) for t in step_texts(zhu2014, 1, 3, size=2)[0].values()]
     mln = load_mln(zhu2014 / "affordance.mln")
     with KnowledgeBase.create(path, mln, config) as kb:
-        kb.learn(databases=[steps[0]])
+        kb.learn(evidence=[steps[0]])
         stored = kb.knowledge()
     # A version-5 file of an online learner: its triplets hold no sums of squares.
     connection = sqlite3.connect(path, isolation_level=None)
@@ -246,7 +246,7 @@ def test_a_version_5_file_opens_upgraded_and_an_online_step_then_keeps_its_sums(
             t.weight for c in stored.categories for t in c.triplets.values()
         ]
         assert all(t.accumulator is None for c in old.categories for t in c.triplets.values())
-        kb.learn(databases=[steps[1]])
+        kb.learn(evidence=[steps[1]])
     connection = sqlite3.connect(path)
     assert connection.execute("SELECT value FROM meta WHERE key = 'schema_version'").fetchone() == (
         "6",

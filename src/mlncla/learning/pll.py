@@ -38,6 +38,7 @@ from mlncla.logic.transform import substitute
 from mlncla.model.evidence import Evidence
 from mlncla.model.mln import MLN
 from mlncla.numeric import logistic, softplus
+from mlncla.syntax.printer import format_formula
 
 __all__ = ["PseudoLikelihood", "flip_deltas"]
 
@@ -128,7 +129,7 @@ def _flip_pieces(mln: MLN, world: Evidence) -> tuple[Pieces, NDArray[np.bool_]]:
                 try:
                     found = _piece_flips(piece, everything_unknown, world, pinned)
                 except _HardViolationError as violation:
-                    raise _violated(start + violation.formula) from None
+                    raise _violated(mln, start + violation.formula) from None
                 pieces.append((found[0], found[1] + np.int32(start), found[2]))
         first += count
     return pieces, pinned
@@ -157,13 +158,16 @@ def _flip_deltas_reference(
     try:
         return _network_flips(ground(mln, _everything_unknown(world)), world)
     except _HardViolationError as violation:
-        raise _violated(violation.formula) from None
+        raise _violated(mln, violation.formula) from None
 
 
-def _violated(formula: int) -> HardConstraintError:
+def _violated(mln: MLN, formula: int) -> HardConstraintError:
+    template = mln.templates[mln.formulas[formula].template]
     return HardConstraintError(
-        f"the training data violates hard formula {formula + 1}",
-        hint="check the hard formulas against the training data",
+        "the training data violates the hard formula "
+        f"'{format_formula(mln.formulas[formula].formula)}'",
+        span=template.span,
+        hint="fix the training data, or make the formula soft by giving it a weight",
     )
 
 
