@@ -13,7 +13,11 @@ from mlncla.cli.extras import require
 
 require("matplotlib", extra="plot", command="mlncla experiment")
 
-from mlncla.cli.experiment_tables import marginals_table, paired_table  # noqa: E402
+from mlncla.cli.experiment_tables import (  # noqa: E402
+    marginals_table,
+    paired_table,
+    study_paired_tables,
+)
 from mlncla.experiments import (  # noqa: E402
     EXPERIMENTS,
     STUDIES,
@@ -217,14 +221,17 @@ def _run(args: argparse.Namespace) -> int:
     return 0
 
 
+STUDY_KEYS = {
+    "batch-sizes": ("batch", "checkpoint"),
+    "noise": ("predicate", "setting", "noise"),
+    "missing": ("assumption", "hidden"),
+}
+
+
 def study_table(results: dict[str, Any]) -> str:
     """Mean AUC per group (rows) and learner (columns); for ``scale`` also time and memory,
     for ``missing`` also CLL."""
-    keys = {
-        "batch-sizes": ("batch", "checkpoint"),
-        "noise": ("setting", "noise"),
-        "missing": ("assumption", "hidden"),
-    }.get(results["experiment"], ("objects_seen",))
+    keys = STUDY_KEYS.get(results["experiment"], ("objects_seen",))
     blocks = [("mean test ROC AUC", results["summary"], ".4f")]
     if "cll_summary" in results:
         blocks.append(("mean test CLL per atom", results["cll_summary"], ".4f"))
@@ -237,13 +244,14 @@ def study_table(results: dict[str, Any]) -> str:
         groups = list(dict.fromkeys(tuple(r[k] for k in keys) for r in summary))
         cell = {(r["learner"], tuple(r[k] for k in keys)): r["mean"] for r in summary}
         width = max(10, *(len(name) for name in learners))
+        labels = [" ".join(str(g) for g in group) for group in groups]
+        first = max(18, *(len(label) + 2 for label in labels))
         lines.append(f"{title}:")
-        lines.append(f"{' '.join(keys):<18}" + "".join(f"{n:>{width + 2}}" for n in learners))
-        for group in groups:
+        lines.append(f"{' '.join(keys):<{first}}" + "".join(f"{n:>{width + 2}}" for n in learners))
+        for group, label in zip(groups, labels, strict=True):
             values = [cell.get((n, group), float("nan")) for n in learners]
             shown = [f"{v:{form}}" if v == v else "-" for v in values]
-            label = " ".join(str(g) for g in group)
-            lines.append(f"{label:<18}" + "".join(f"{v:>{width + 2}}" for v in shown))
+            lines.append(f"{label:<{first}}" + "".join(f"{v:>{width + 2}}" for v in shown))
     return "\n".join(lines)
 
 
@@ -263,6 +271,9 @@ def _study(args: argparse.Namespace) -> int:
     runs = results["config"]["runs"]
     print(f"{args.name} study, preset {args.preset}: {runs} runs, {results['dataset']}")
     print(study_table(results))
+    paired = study_paired_tables(results, STUDY_KEYS.get(args.name, ("objects_seen",)))
+    if paired:
+        print(paired)
     print(f"wall time {results['timings']['total_s']:.1f} s with --jobs {args.jobs}")
     for path in results["files"]:
         print(f"wrote {path}", file=sys.stderr)

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from typing import Any
 
-__all__ = ["marginals_table", "paired_table"]
+__all__ = ["marginals_table", "paired_table", "study_paired_tables"]
 
 
 def _grid(title: str, head: list[str], rows: list[list[str]]) -> list[str]:
@@ -19,31 +19,54 @@ def _grid(title: str, head: list[str], rows: list[list[str]]) -> list[str]:
     return [title, line(head), *(line(row) for row in rows)]
 
 
-def paired_table(results: dict[str, Any]) -> str:
-    """Per step (rows) and learner (columns): the mean AUC difference from the first
-    learner over the shared runs, and in how many runs it is higher / equal / lower."""
-    paired = results.get("paired") or []
+def paired_table(
+    results: dict[str, Any],
+    keys: tuple[str, ...] = ("step",),
+    name: str = "paired",
+    what: str = "AUC",
+    form: str = "+.4f",
+) -> str:
+    """Per group of ``keys`` (rows) and learner (columns): the mean difference of ``what``
+    from the first learner over the shared runs (the table ``name`` of the results), and
+    in how many runs it is higher / equal / lower."""
+    paired = results.get(name) or []
     if not paired:
         return ""
     learners = list(dict.fromkeys(r["learner"] for r in paired))
-    steps = sorted({r["step"] for r in paired})
-    cell = {(r["learner"], r["step"]): r for r in paired}
+    groups = list(dict.fromkeys(tuple(r[k] for k in keys) for r in paired))
+    if keys == ("step",):
+        groups.sort()
+    cell = {(r["learner"], tuple(r[k] for k in keys)): r for r in paired}
     rows = []
-    for step in steps:
-        row = [str(step)]
-        for name in learners:
-            found = cell.get((name, step))
+    for group in groups:
+        row = [" ".join(str(g) for g in group)]
+        for learner in learners:
+            found = cell.get((learner, group))
             row.append(
-                f"{found['mean']:+.4f} ({found['higher']}/{found['equal']}/{found['lower']})"
+                f"{found['mean']:{form}} ({found['higher']}/{found['equal']}/{found['lower']})"
                 if found
                 else "-"
             )
         rows.append(row)
     title = (
-        f"paired AUC difference from {paired[0]['reference']} (runs higher/equal/lower; "
-        "95% intervals in paired.csv):"
+        f"paired {what} difference from {paired[0]['reference']} (runs higher/equal/lower; "
+        f"95% intervals in {name}.csv):"
     )
-    return "\n".join(_grid(title, ["step", *learners], rows))
+    return "\n".join(_grid(title, [" ".join(keys), *learners], rows))
+
+
+STUDY_PAIRED = (
+    ("paired", "AUC", "+.4f"),
+    ("cll_paired", "CLL", "+.4f"),
+    ("time_paired", "step time (s)", "+.4f"),
+    ("memory_paired", "peak memory (MiB)", "+.1f"),
+)
+
+
+def study_paired_tables(results: dict[str, Any], keys: tuple[str, ...]) -> str:
+    """Every paired table of a study's results (AUC, and CLL, time or memory if any)."""
+    tables = (paired_table(results, keys, *spec) for spec in STUDY_PAIRED)
+    return "\n".join(table for table in tables if table)
 
 
 def marginals_table(results: dict[str, Any]) -> str:

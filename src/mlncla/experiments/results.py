@@ -34,12 +34,13 @@ def _csv(path: Path, rows: Sequence[dict[str, Any]]) -> None:
 
 def write_results(folder: Path, results: dict[str, Any]) -> list[Path]:
     """Write ``results.json``, ``runs.csv``, ``summary.csv``, ``paired.csv`` (and CLL, pair,
-    marginal-change, time and memory tables if any)."""
+    marginal-change, time and memory tables, each summary with its paired table, if any)."""
     folder.mkdir(parents=True, exist_ok=True)
     written = [folder / "results.json"]
     written[0].write_text(json.dumps(results, indent=1) + "\n")
     tables = ("runs", "summary", "cll_summary", "paired", "pairs", "pair_summary", *MARGINAL_TABLES)
-    for name in (*tables, "time_summary", "memory_summary"):
+    extra = ("cll_paired", "time_summary", "time_paired", "memory_summary", "memory_paired")
+    for name in (*tables, *extra):
         rows = results.get(name)
         if rows:
             path = folder / f"{name}.csv"

@@ -5,12 +5,14 @@ Synthetic objects are resampled from the training objects with their vocabularie
 random training object's category atoms are copied; each of its visual attributes is
 kept with probability 0.8 and each other one added with 0.03; its weight and size bins
 are kept with 0.8 (else another bin, uniformly); each of its affordances is kept with
-0.95 and each other one added with 0.02. The learner sees the objects cumulatively (in
-steps that reach each size of ``sizes``); at every size it learns ``timed_steps`` more
-steps of ``step_objects`` new objects, timed (the median wall time is reported), and one
-more traced for its peak memory (``tracemalloc``: Python and numpy allocations; tracing
-slows it down); batch discriminative learning on every object seen is timed and traced
-the same way (once each); both are scored on the 22 test objects.
+0.95 and each other one added with 0.02. The learner sees the objects as a stream of
+steps of ``step_objects`` new objects (4,000 steps to 20,000 objects): every size of
+``sizes`` is reached by such steps only, so what a size reports -- the median wall time
+of the steps since the previous size, and the test AUC after them -- comes from the same
+steps. The last step reaching each size is traced for its peak memory (``tracemalloc``:
+Python and numpy allocations; tracing slows it down, so it is left out of the times).
+Batch discriminative learning on every object seen (the same objects) is timed and
+traced the same way (once each); both are scored on the 22 test objects.
 """
 
 from __future__ import annotations
@@ -48,10 +50,13 @@ RESAMPLING: dict[str, tuple[str, float, float]] = {
 
 @dataclass(frozen=True, kw_only=True)
 class ScaleConfig(LearnerSettings):
+    """``sizes``: the objects seen at each measurement, each a multiple of
+    ``step_objects`` and at least two steps after the previous one (one traced for its
+    memory, the others timed)."""
+
     runs: int = 1
     sizes: tuple[int, ...] = (40, 200, 1000, 5000, 20000)
     step_objects: int = 5
-    timed_steps: int = 3
     batch: bool = True  # also time batch retraining on every object seen
     strategies: tuple[str, ...] = ("laplace",)
 
@@ -62,13 +67,21 @@ class ScaleConfig(LearnerSettings):
             runs=Integer(low=1),
             sizes=Each(Integer(low=1), nonempty=True),
             step_objects=Integer(low=1),
-            timed_steps=Integer(low=1),
             batch=Flag(),
         )
         if any(b <= a for a, b in pairwise(self.sizes)):
             raise OptionError(
                 f"ScaleConfig.sizes must be increasing, got {self.sizes!r}",
                 hint="objects seen at each measurement, smallest first",
+            )
+        step = self.step_objects
+        if any(size % step for size in self.sizes) or any(
+            b - a < 2 * step for a, b in pairwise((0, *self.sizes))
+        ):
+            raise OptionError(
+                f"ScaleConfig.sizes must be multiples of step_objects ({step}), each at "
+                f"least {2 * step} objects after the previous one, got {self.sizes!r}",
+                hint="every size is reached by whole steps: one traced, the others timed",
             )
 
 
@@ -133,46 +146,48 @@ def _merged(databases: list[Database]) -> Database:
     return Database(tuple(lit for db in databases for lit in db.literals))
 
 
+def _stream(learner: CumulativeLearner, steps: list[Database]) -> tuple[list[float], float]:
+    """Learn ``steps`` in order: the wall times of all but the last, and the peak traced
+    memory of the last."""
+    times = [_timed(lambda: learner.learn(evidence=step))[1] for step in steps[:-1]]  # noqa: B023
+    _, peak = _peak(lambda: learner.learn(evidence=steps[-1]))
+    return times, peak
+
+
 def scale_run(config: ScaleConfig, run: int) -> dict[str, Any]:
     data = dataset(config.affordances)
     step_objects = config.step_objects
-    extra = (config.timed_steps + 1) * step_objects  # objects of the measured steps
-    total = config.sizes[-1] + extra
     objects = resample_objects(
-        data, total, seed=int(np.random.default_rng([config.seed, run]).integers(2**31))
+        data, config.sizes[-1], seed=int(np.random.default_rng([config.seed, run]).integers(2**31))
     )
     truth = data.true_atoms()
     rows: list[dict[str, Any]] = []
     for label, learner_config in learner_configs(config, data.query):
         learner = CumulativeLearner.from_mln(data.mln, learner_config)
-        used = 0  # objects fed so far (the measured steps' objects are seen too)
-        for size in config.sizes:
-            if size > used:
-                learner.learn(evidence=_merged(objects[used:size]))
-                used = size
-            times = []
-            for _ in range(config.timed_steps):
-                timed = _merged(objects[used : used + step_objects])
-                times.append(_timed(lambda: learner.learn(evidence=timed))[1])  # noqa: B023
-                used += step_objects
-            traced = _merged(objects[used : used + step_objects])
-            _, peak = _peak(lambda: learner.learn(evidence=traced))  # noqa: B023
-            used += step_objects
-            seconds = float(np.median(times))
+        for before, size in pairwise((0, *config.sizes)):
+            steps = [
+                _merged(objects[start : start + step_objects])
+                for start in range(before, size, step_objects)
+            ]
+            times, peak = _stream(learner, steps)
             auc = score(learner.query(data.test), truth, config.metric)
             rows.append(
                 {
                     "run": run,
                     "learner": label,
                     "objects_seen": size,
-                    "step_s": seconds,
+                    "steps": size // step_objects,
+                    "timed_steps": len(times),
+                    "step_s": float(np.median(times)),
+                    "step_mean_s": float(np.mean(times)),
+                    "step_max_s": float(np.max(times)),
                     "step_peak_mib": peak,
                     "auc": auc,
                 }
             )
     if config.batch:
         for size in config.sizes:
-            seen = _merged(objects[: size + extra])
+            seen = _merged(objects[:size])
             learned, seconds = _timed(
                 lambda: learn_weights(data.mln, [seen], query=[data.query])  # noqa: B023
             )

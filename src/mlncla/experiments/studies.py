@@ -3,7 +3,8 @@
 
 Each has presets (``smoke`` for the tests, ``quick``, ``full``), runs in parallel like the
 paper's experiments, and writes ``results.json``, ``runs.csv``, ``summary.csv`` (mean and
-95 % interval per group) and its figure as PNG and SVG.
+95 % interval per group), ``paired.csv`` (every learner minus the first one, per group,
+over the runs they share; likewise for the other summaries) and its figure as PNG and SVG.
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ from mlncla.experiments.batch_sizes import BatchSizesConfig, batch_sizes_run
 from mlncla.experiments.common import run_header, summarise
 from mlncla.experiments.missing import MissingConfig, missing_run
 from mlncla.experiments.noise import NoiseConfig, noise_run
+from mlncla.experiments.paired import paired_differences
 from mlncla.experiments.results import write_results
 from mlncla.experiments.runner import run_all
 from mlncla.experiments.scale import ScaleConfig, scale_run
@@ -44,11 +46,16 @@ STUDY_PRESETS: dict[str, dict[str, dict[str, Any]]] = {
     },
     "scale": {
         "full": {"runs": 3, "strategies": ("laplace", "naive"), "training": ("default", "joint")},
-        "quick": {"runs": 1, "strategies": ("laplace", "naive"), "training": ("default", "joint")},
-        "smoke": {"runs": 1, "sizes": (40, 60), "step_objects": 2, "timed_steps": 1},
+        "quick": {
+            "runs": 1,
+            "strategies": ("laplace", "naive"),
+            "training": ("default", "joint"),
+            "sizes": (40, 200, 1000, 5000),
+        },
+        "smoke": {"runs": 1, "sizes": (10, 20)},
     },
     "missing": {
-        "paper": {"runs": 50},
+        "full": {"runs": 50},
         "quick": {"runs": 5},
         "smoke": {
             "runs": 1,
@@ -60,9 +67,17 @@ STUDY_PRESETS: dict[str, dict[str, dict[str, Any]]] = {
         },
     },
 }
+# the summaries of each study beside the AUC's: (summary, paired table, value)
+_EXTRA: dict[str, tuple[tuple[str, str, str], ...]] = {
+    "scale": (
+        ("time_summary", "time_paired", "step_s"),
+        ("memory_summary", "memory_paired", "step_peak_mib"),
+    ),
+    "missing": (("cll_summary", "cll_paired", "cll"),),
+}
 _CONFIGS: dict[str, Any] = {
     "batch-sizes": (BatchSizesConfig, batch_sizes_run, ["learner", "batch", "checkpoint"]),
-    "noise": (NoiseConfig, noise_run, ["learner", "setting", "noise"]),
+    "noise": (NoiseConfig, noise_run, ["learner", "predicate", "setting", "noise"]),
     "scale": (ScaleConfig, scale_run, ["learner", "objects_seen"]),
     "missing": (MissingConfig, missing_run, ["learner", "assumption", "hidden"]),
 }
@@ -113,11 +128,11 @@ def run_study(
     rows = [row for output in outputs for row in output["rows"]]
     results = run_header(name, preset, config, seed, jobs, scheduler, outputs, rows)
     results["summary"] = summarise(rows, keys, "auc")
-    if name == "scale":
-        results["time_summary"] = summarise(rows, keys, "step_s")
-        results["memory_summary"] = summarise(rows, keys, "step_peak_mib")
+    results["paired"] = paired_differences(rows, keys[1:], "auc")
+    for summary, paired, value in _EXTRA.get(name, ()):
+        results[summary] = summarise(rows, keys, value)
+        results[paired] = paired_differences(rows, keys[1:], value)
     if name == "missing":
-        results["cll_summary"] = summarise(rows, keys, "cll")
         results["hidden"] = [output["hidden"] for output in outputs]
         results["functional"] = list(outputs[0]["functional"])
     results["timings"] = {"total_s": time.perf_counter() - started}

@@ -61,16 +61,29 @@ def plot_batch_sizes(results: dict[str, Any], folder: Path) -> list[Path]:
     return _save(figure, folder, "batch_sizes")
 
 
+NOISE_NAMES = {
+    "HasVisualAttribute": "visual attributes",
+    "IsA": "categories",
+    "HasAffordance": "affordances",
+}
+
+
 def plot_noise(results: dict[str, Any], folder: Path) -> list[Path]:
     summary = results["summary"]
-    settings = list(dict.fromkeys(r["setting"] for r in summary))
+
+    def panel(row: dict[str, Any]) -> tuple[str, str]:
+        # results from before the study flipped other predicates have no "predicate"
+        return row.get("predicate", "HasVisualAttribute"), row["setting"]
+
+    panels = list(dict.fromkeys(panel(r) for r in summary))
     learners = list(dict.fromkeys(r["learner"] for r in summary))
-    figure = Figure(figsize=(4.5 * len(settings) + 2.5, 4.2))
-    grid = figure.subplots(1, len(settings), sharey=True, squeeze=False)[0]
-    for axes, setting in zip(grid, settings, strict=True):
+    figure = Figure(figsize=(4.5 * len(panels) + 2.5, 4.2))
+    grid = figure.subplots(1, len(panels), sharey=True, squeeze=False)[0]
+    for axes, (predicate, setting) in zip(grid, panels, strict=True):
+        mine = [r for r in summary if panel(r) == (predicate, setting)]
         for learner in learners:
             rows = sorted(
-                (r for r in summary if r["setting"] == setting and r["learner"] == learner),
+                (r for r in mine if r["learner"] == learner),
                 key=lambda r: r["noise"],
             )
             x = [r["noise"] for r in rows]
@@ -90,7 +103,10 @@ def plot_noise(results: dict[str, Any], folder: Path) -> list[Path]:
                 color=_colour(learner),
             )
         where = "test evidence" if setting == "test" else "training and test evidence"
-        axes.set_title(f"visual attributes flipped in the {where}", fontsize=10)
+        if predicate == "HasAffordance":
+            where = "training data"
+        name = NOISE_NAMES.get(predicate, predicate)
+        axes.set_title(f"{name} flipped in the {where}", fontsize=10)
         axes.set_xlabel("fraction p of atoms flipped")
         axes.grid(alpha=0.3)
     grid[0].set_ylabel("test ROC AUC after 40 objects")
@@ -119,7 +135,7 @@ def plot_scale(results: dict[str, Any], folder: Path) -> list[Path]:
             shown = (
                 "batch retraining on all seen"
                 if learner.startswith("batch")
-                else (f"{learner}, one step of {results['config']['step_objects']} objects")
+                else (f"{learner}, a step of {results['config']['step_objects']} objects (median)")
             )
             axes.plot(
                 [r["objects_seen"] for r in rows],
