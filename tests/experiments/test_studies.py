@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -12,8 +13,9 @@ from mlncla.cli import main
 from mlncla.experiments import run_study
 from mlncla.experiments.batch_sizes import BatchSizesConfig, step_sizes
 from mlncla.experiments.common import dataset
-from mlncla.experiments.noise import NoiseConfig, flip_atoms
-from mlncla.experiments.scale import RESAMPLING, ScaleConfig, resample_objects
+from mlncla.experiments.noise import PREDICATES, NoiseConfig, conditions, flip_atoms, noise_run
+from mlncla.experiments.scale import RESAMPLING, ScaleConfig, resample_objects, scale_run
+from mlncla.knowledge import CumulativeLearner
 from mlncla.options import OptionError
 from mlncla.syntax import parse_database
 
@@ -32,8 +34,12 @@ def test_study_smoke_runs_from_the_cli_and_writes_its_files(
         assert (out / file).is_file(), file
     for suffix in ("png", "svg"):
         assert (out / f"{FIGURES[name]}.{suffix}").is_file()
+    assert "paired AUC difference from CL-" in printed and (out / "paired.csv").is_file()
     results = json.loads((out / "results.json").read_text())
     assert results["experiment"] == name and results["preset"] == "smoke"
+    assert results["paired"] and {r["reference"] for r in results["paired"]} == {
+        results["runs"][0]["learner"]
+    }
     assert all(0.0 <= r["auc"] <= 1.0 for r in results["runs"])
     for row in results["summary"]:
         assert row["low"] <= row["mean"] <= row["high"]
@@ -132,3 +138,57 @@ def test_plot_labels_tell_strategies_from_training_modes() -> None:
     assert _base("CL-online") == "CL-online" and not _other_mode("CL-online")
     assert _base("CL-laplace-full-category") == "CL-laplace-full"
     assert not _other_mode("CL-laplace-full") and not _other_mode("CL-naive-mean0")
+
+
+def test_scale_reaches_every_size_by_steps_of_step_objects_only(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    learned: list[int] = []
+    learn = CumulativeLearner.learn
+
+    def spy(self: CumulativeLearner, mln: object = None, evidence: object = None) -> object:
+        assert evidence is not None
+        learned.append(len({lit.args[0] for lit in evidence.literals}))  # type: ignore[attr-defined]
+        return learn(self, mln, evidence)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(CumulativeLearner, "learn", spy)
+    config = ScaleConfig(sizes=(10, 25), batch=False, strategies=("naive",))
+    rows = scale_run(config, 0)["rows"]
+    assert learned == [5] * 5  # 25 objects, every one in a step of 5, no catch-up step
+    assert [(r["objects_seen"], r["steps"], r["timed_steps"]) for r in rows] == [
+        (10, 2, 1),  # the step reaching the size is traced for memory, not timed
+        (25, 5, 2),
+    ]
+    for row in rows:
+        assert 0 < row["step_s"] <= row["step_max_s"] and row["step_peak_mib"] > 0
+
+
+def test_scale_sizes_must_be_whole_steps() -> None:
+    with pytest.raises(OptionError, match=r"multiples of step_objects \(5\), each at least 10"):
+        ScaleConfig(sizes=(10, 22))
+    with pytest.raises(OptionError, match=r"each at least 10 objects after the previous one"):
+        ScaleConfig(sizes=(10, 15))
+    with pytest.raises(OptionError, match=r"got \(5,\)"):
+        ScaleConfig(sizes=(5,))
+
+
+def test_noise_flips_categories_and_affordances_too() -> None:
+    config = NoiseConfig(levels=(0.0, 0.5), batch_size=20, strategies=("naive",), baselines=False)
+    assert conditions(replace(config, predicates=PREDICATES)) == [
+        ("HasVisualAttribute", "test", 0.0),
+        ("HasVisualAttribute", "test", 0.5),
+        ("HasVisualAttribute", "all", 0.5),
+        ("IsA", "test", 0.5),
+        ("IsA", "all", 0.5),
+        ("HasAffordance", "all", 0.5),  # the test evidence holds no affordance
+    ]
+    rows = noise_run(replace(config, predicates=("IsA", "HasAffordance")), 0)["rows"]
+    clean = {r["auc"] for r in rows if r["noise"] == 0.0}
+    assert len(clean) == 1  # learned once, shown in every panel
+    assert {(r["predicate"], r["setting"]) for r in rows if r["noise"] == 0.0} == {
+        (r["predicate"], r["setting"]) for r in rows if r["noise"] > 0
+    }
+    noisy = {(r["predicate"], r["setting"]): r["auc"] for r in rows if r["noise"] > 0}
+    assert all(auc != next(iter(clean)) for auc in noisy.values())  # half the atoms flipped
+    with pytest.raises(OptionError, match=r"^NoiseConfig\.predicates .*'HasAffordance'"):
+        NoiseConfig(predicates=("HasWeight",))

@@ -41,6 +41,7 @@ STUDY_PRESETS: dict[str, dict[str, dict[str, Any]]] = {
             "runs": 1,
             "strategies": ("naive", "laplace"),
             "levels": (0.0, 0.2),
+            "predicates": ("HasVisualAttribute", "HasAffordance"),
             "batch_size": 20,
         },
     },
