@@ -178,6 +178,16 @@ def test_cli_runs_chosen_strategies_in_chosen_training_modes(
     assert "did you mean 'laplace'?" in capsys.readouterr().err
 
 
+def test_strategies_all_is_every_built_in_strategy_naive_first() -> None:
+    from mlncla.cli.experiment import _strategies
+    from mlncla.knowledge import STRATEGIES
+
+    every = _strategies("all")
+    assert every[:4] == ("naive", "conservative", "balanced", "bayes")
+    assert sorted(every) == sorted(STRATEGIES.names()) and "laplace-full" in every
+    assert _strategies("online, naive") == ("online", "naive")
+
+
 SMALL = ConstantsConfig(
     runs=2, batch_size=20, strategies=("balanced", "bayes"), seen_baseline_runs=0
 )

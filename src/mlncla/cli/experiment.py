@@ -82,11 +82,13 @@ def register(commands: Any) -> None:
         run.add_argument("--affordances", type=int, choices=(15, 14), default=15)
         run.add_argument(
             "--strategies",
-            type=_names,
+            type=_strategies,
             default=None,
             metavar="NAME[,NAME]",
-            help="cumulative learners to run (default: every built-in strategy: "
-            f"{', '.join(STRATEGIES.names())})",
+            help="cumulative learners to run, the first one the reference of the paired "
+            "differences (default: naive, conservative, balanced, bayes, and for constants and "
+            "marginals laplace, online; 'all': every built-in strategy: "
+            f"{', '.join(_every_strategy())})",
         )
         run.add_argument(
             "--training",
@@ -117,10 +119,11 @@ def register(commands: Any) -> None:
         study.add_argument("--seed", type=int, default=0)
         study.add_argument(
             "--strategies",
-            type=_names,
+            type=_strategies,
             default=None,
             metavar="NAME[,NAME]",
-            help="cumulative learners to run (default: the preset's)",
+            help="cumulative learners to run (default: the preset's; 'all': every built-in "
+            "strategy)",
         )
         study.add_argument(
             "--training",
@@ -146,6 +149,16 @@ def _names(text: str) -> tuple[str, ...]:
     if not names:
         raise argparse.ArgumentTypeError("expected one or more names separated by commas")
     return names
+
+
+def _every_strategy() -> tuple[str, ...]:
+    """Every built-in strategy, the paper's first (naive is the paired tables' reference)."""
+    paper = ("naive", "conservative", "balanced", "bayes")
+    return (*paper, *(name for name in STRATEGIES.names() if name not in paper))
+
+
+def _strategies(text: str) -> tuple[str, ...]:
+    return _every_strategy() if text.strip() == "all" else _names(text)
 
 
 def _modes(text: str) -> tuple[str, ...]:
