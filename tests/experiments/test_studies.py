@@ -161,6 +161,7 @@ def test_scale_reaches_every_size_by_steps_of_step_objects_only(
     ]
     for row in rows:
         assert 0 < row["step_s"] <= row["step_max_s"] and row["step_peak_mib"] > 0
+        assert row["step_cpu_s"] > 0
 
 
 def test_scale_sizes_must_be_whole_steps() -> None:

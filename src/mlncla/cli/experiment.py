@@ -249,7 +249,9 @@ def study_table(results: dict[str, Any]) -> str:
     if "cll_summary" in results:
         blocks.append(("mean test CLL per atom", results["cll_summary"], ".4f"))
     if "time_summary" in results:
-        blocks.append(("wall time of one step (s)", results["time_summary"], ".3f"))
+        blocks.append(("wall time of one step (s), median", results["time_summary"], ".3f"))
+        if "cpu_summary" in results:
+            blocks.append(("CPU time of one step (s), median", results["cpu_summary"], ".3f"))
         blocks.append(("peak traced memory of one step (MiB)", results["memory_summary"], ".1f"))
     lines = []
     for title, summary, form in blocks:

@@ -58,7 +58,8 @@ def paired_table(
 STUDY_PAIRED = (
     ("paired", "AUC", "+.4f"),
     ("cll_paired", "CLL", "+.4f"),
-    ("time_paired", "step time (s)", "+.4f"),
+    ("time_paired", "step wall time (s)", "+.4f"),
+    ("cpu_paired", "step CPU time (s)", "+.4f"),
     ("memory_paired", "peak memory (MiB)", "+.1f"),
 )
 

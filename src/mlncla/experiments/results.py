@@ -39,8 +39,8 @@ def write_results(folder: Path, results: dict[str, Any]) -> list[Path]:
     written = [folder / "results.json"]
     written[0].write_text(json.dumps(results, indent=1) + "\n")
     tables = ("runs", "summary", "cll_summary", "paired", "pairs", "pair_summary", *MARGINAL_TABLES)
-    extra = ("cll_paired", "time_summary", "time_paired", "memory_summary", "memory_paired")
-    for name in (*tables, *extra):
+    timing = ("time_summary", "time_paired", "cpu_summary", "cpu_paired")
+    for name in (*tables, "cll_paired", *timing, "memory_summary", "memory_paired"):
         rows = results.get(name)
         if rows:
             path = folder / f"{name}.csv"

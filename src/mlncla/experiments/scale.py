@@ -7,8 +7,9 @@ kept with probability 0.8 and each other one added with 0.03; its weight and siz
 are kept with 0.8 (else another bin, uniformly); each of its affordances is kept with
 0.95 and each other one added with 0.02. The learner sees the objects as a stream of
 steps of ``step_objects`` new objects (4,000 steps to 20,000 objects): every size of
-``sizes`` is reached by such steps only, so what a size reports -- the median wall time
-of the steps since the previous size, and the test AUC after them -- comes from the same
+``sizes`` is reached by such steps only, so what a size reports -- the median wall and
+CPU time of the steps since the previous size (the CPU time does not count other
+processes on a shared machine), and the test AUC after them -- comes from the same
 steps. The last step reaching each size is traced for its peak memory (``tracemalloc``:
 Python and numpy allocations; tracing slows it down, so it is left out of the times).
 Batch discriminative learning on every object seen (the same objects) is timed and
@@ -125,10 +126,12 @@ def resample_objects(
     return out
 
 
-def _timed(function: Callable[[], T]) -> tuple[T, float]:
-    started = time.perf_counter()
+def _timed(function: Callable[[], T]) -> tuple[T, float, float]:
+    """The value, wall time and CPU time (s) of ``function()``: on a shared machine the
+    wall time also counts the time other processes hold the core, the CPU time not."""
+    started, cpu = time.perf_counter(), time.process_time()
     value = function()
-    return value, time.perf_counter() - started
+    return value, time.perf_counter() - started, time.process_time() - cpu
 
 
 def _peak(function: Callable[[], T]) -> tuple[T, float]:
@@ -146,12 +149,14 @@ def _merged(databases: list[Database]) -> Database:
     return Database(tuple(lit for db in databases for lit in db.literals))
 
 
-def _stream(learner: CumulativeLearner, steps: list[Database]) -> tuple[list[float], float]:
-    """Learn ``steps`` in order: the wall times of all but the last, and the peak traced
-    memory of the last."""
-    times = [_timed(lambda: learner.learn(evidence=step))[1] for step in steps[:-1]]  # noqa: B023
+def _stream(
+    learner: CumulativeLearner, steps: list[Database]
+) -> tuple[list[float], list[float], float]:
+    """Learn ``steps`` in order: the wall and CPU times of all but the last, and the peak
+    traced memory of the last."""
+    timed = [_timed(lambda: learner.learn(evidence=step)) for step in steps[:-1]]  # noqa: B023
     _, peak = _peak(lambda: learner.learn(evidence=steps[-1]))
-    return times, peak
+    return [t[1] for t in timed], [t[2] for t in timed], peak
 
 
 def scale_run(config: ScaleConfig, run: int) -> dict[str, Any]:
@@ -169,7 +174,7 @@ def scale_run(config: ScaleConfig, run: int) -> dict[str, Any]:
                 _merged(objects[start : start + step_objects])
                 for start in range(before, size, step_objects)
             ]
-            times, peak = _stream(learner, steps)
+            times, cpu, peak = _stream(learner, steps)
             auc = score(learner.query(data.test), truth, config.metric)
             rows.append(
                 {
@@ -181,6 +186,7 @@ def scale_run(config: ScaleConfig, run: int) -> dict[str, Any]:
                     "step_s": float(np.median(times)),
                     "step_mean_s": float(np.mean(times)),
                     "step_max_s": float(np.max(times)),
+                    "step_cpu_s": float(np.median(cpu)),
                     "step_peak_mib": peak,
                     "auc": auc,
                 }
@@ -188,7 +194,7 @@ def scale_run(config: ScaleConfig, run: int) -> dict[str, Any]:
     if config.batch:
         for size in config.sizes:
             seen = _merged(objects[:size])
-            learned, seconds = _timed(
+            learned, seconds, cpu_seconds = _timed(
                 lambda: learn_weights(data.mln, [seen], query=[data.query])  # noqa: B023
             )
             _, peak = _peak(lambda: learn_weights(data.mln, [seen], query=[data.query]))  # noqa: B023
@@ -199,6 +205,7 @@ def scale_run(config: ScaleConfig, run: int) -> dict[str, Any]:
                     "learner": "batch-discriminative",
                     "objects_seen": size,
                     "step_s": seconds,
+                    "step_cpu_s": cpu_seconds,
                     "step_peak_mib": peak,
                     "auc": score(result, truth, config.metric),
                 }

@@ -72,6 +72,7 @@ STUDY_PRESETS: dict[str, dict[str, dict[str, Any]]] = {
 _EXTRA: dict[str, tuple[tuple[str, str, str], ...]] = {
     "scale": (
         ("time_summary", "time_paired", "step_s"),
+        ("cpu_summary", "cpu_paired", "step_cpu_s"),
         ("memory_summary", "memory_paired", "step_peak_mib"),
     ),
     "missing": (("cll_summary", "cll_paired", "cll"),),

@@ -119,8 +119,10 @@ def plot_noise(results: dict[str, Any], folder: Path) -> list[Path]:
 
 
 def plot_scale(results: dict[str, Any], folder: Path) -> list[Path]:
+    # CPU time where measured: on a shared machine the wall time counts the others too
+    timing = "cpu_summary" if "cpu_summary" in results else "time_summary"
     panels = (
-        ("time_summary", "wall time of one step (s)", True),
+        (timing, f"{'CPU' if timing == 'cpu_summary' else 'wall'} time of one step (s)", True),
         ("memory_summary", "peak traced memory of one step (MiB)", True),
         ("summary", "test ROC AUC", False),
     )
