@@ -13,7 +13,11 @@ from mlncla.cli.extras import require
 
 require("matplotlib", extra="plot", command="mlncla experiment")
 
-from mlncla.cli.experiment_tables import marginals_table, paired_table  # noqa: E402
+from mlncla.cli.experiment_tables import (  # noqa: E402
+    marginals_table,
+    paired_table,
+    study_paired_tables,
+)
 from mlncla.experiments import (  # noqa: E402
     EXPERIMENTS,
     STUDIES,
@@ -89,11 +93,13 @@ def register(commands: Any) -> None:
         )
         run.add_argument(
             "--strategies",
-            type=_names,
+            type=_strategies,
             default=None,
             metavar="NAME[,NAME]",
-            help="cumulative learners to run (default: every built-in strategy: "
-            f"{', '.join(STRATEGIES.names())})",
+            help="cumulative learners to run, the first one the reference of the paired "
+            "differences (default: naive, conservative, balanced, bayes, and for constants and "
+            "marginals laplace, online; 'all': every built-in strategy: "
+            f"{', '.join(_every_strategy())})",
         )
         run.add_argument(
             "--training",
@@ -135,10 +141,11 @@ def register(commands: Any) -> None:
         study.add_argument("--seed", type=int, default=0, help="the first run's seed (default 0)")
         study.add_argument(
             "--strategies",
-            type=_names,
+            type=_strategies,
             default=None,
             metavar="NAME[,NAME]",
-            help="cumulative learners to run (default: the preset's)",
+            help="cumulative learners to run (default: the preset's; 'all': every built-in "
+            "strategy)",
         )
         study.add_argument(
             "--training",
@@ -175,6 +182,16 @@ def _names(text: str) -> tuple[str, ...]:
     if not names:
         raise argparse.ArgumentTypeError("expected one or more names separated by commas")
     return names
+
+
+def _every_strategy() -> tuple[str, ...]:
+    """Every built-in strategy, the paper's first (naive is the paired tables' reference)."""
+    paper = ("naive", "conservative", "balanced", "bayes")
+    return (*paper, *(name for name in STRATEGIES.names() if name not in paper))
+
+
+def _strategies(text: str) -> tuple[str, ...]:
+    return _every_strategy() if text.strip() == "all" else _names(text)
 
 
 def _modes(text: str) -> tuple[str, ...]:
@@ -250,19 +267,24 @@ def _run(args: argparse.Namespace) -> int:
     return 0
 
 
+STUDY_KEYS = {
+    "batch-sizes": ("batch", "checkpoint"),
+    "noise": ("predicate", "setting", "noise"),
+    "missing": ("assumption", "hidden"),
+}
+
+
 def study_table(results: dict[str, Any]) -> str:
     """Mean AUC per group (rows) and learner (columns); for ``scale`` also time and memory,
     for ``missing`` also CLL."""
-    keys = {
-        "batch-sizes": ("batch", "checkpoint"),
-        "noise": ("setting", "noise"),
-        "missing": ("assumption", "hidden"),
-    }.get(results["experiment"], ("objects_seen",))
+    keys = STUDY_KEYS.get(results["experiment"], ("objects_seen",))
     blocks = [("mean test ROC AUC", results["summary"], ".4f")]
     if "cll_summary" in results:
         blocks.append(("mean test CLL per atom", results["cll_summary"], ".4f"))
     if "time_summary" in results:
-        blocks.append(("wall time of one step (s)", results["time_summary"], ".3f"))
+        blocks.append(("wall time of one step (s), median", results["time_summary"], ".3f"))
+        if "cpu_summary" in results:
+            blocks.append(("CPU time of one step (s), median", results["cpu_summary"], ".3f"))
         blocks.append(("peak traced memory of one step (MiB)", results["memory_summary"], ".1f"))
     lines = []
     for title, summary, form in blocks:
@@ -270,13 +292,14 @@ def study_table(results: dict[str, Any]) -> str:
         groups = list(dict.fromkeys(tuple(r[k] for k in keys) for r in summary))
         cell = {(r["learner"], tuple(r[k] for k in keys)): r["mean"] for r in summary}
         width = max(10, *(len(name) for name in learners))
+        labels = [" ".join(str(g) for g in group) for group in groups]
+        first = max(18, *(len(label) + 2 for label in labels))
         lines.append(f"{title}:")
-        lines.append(f"{' '.join(keys):<18}" + "".join(f"{n:>{width + 2}}" for n in learners))
-        for group in groups:
+        lines.append(f"{' '.join(keys):<{first}}" + "".join(f"{n:>{width + 2}}" for n in learners))
+        for group, label in zip(groups, labels, strict=True):
             values = [cell.get((n, group), float("nan")) for n in learners]
             shown = [f"{v:{form}}" if v == v else "-" for v in values]
-            label = " ".join(str(g) for g in group)
-            lines.append(f"{label:<18}" + "".join(f"{v:>{width + 2}}" for v in shown))
+            lines.append(f"{label:<{first}}" + "".join(f"{v:>{width + 2}}" for v in shown))
     return "\n".join(lines)
 
 
@@ -296,6 +319,9 @@ def _study(args: argparse.Namespace) -> int:
     runs = results["config"]["runs"]
     print(f"{args.name} study, preset {args.preset}: {runs} runs, {results['dataset']}")
     print(study_table(results))
+    paired = study_paired_tables(results, STUDY_KEYS.get(args.name, ("objects_seen",)))
+    if paired:
+        print(paired)
     print(f"wall time {results['timings']['total_s']:.1f} s with --jobs {args.jobs}")
     for path in results["files"]:
         print(f"wrote {path}", file=sys.stderr)
