@@ -40,7 +40,7 @@ def test_exact_methods_match_to_1e_9(case: Path, method: str, exact_max_atoms: i
     assert result.exact.all()
 
 
-@pytest.mark.parametrize("method", ["mcsat", "gibbs"])
+@pytest.mark.parametrize("method", ["mcsat", "gibbs", "tempering"])
 @pytest.mark.parametrize("case", MARGINAL_CASES, ids=[c.name for c in MARGINAL_CASES])
 def test_samplers_within_their_standard_error(case: Path, method: str) -> None:
     mln, evidence, expected = _load(case)

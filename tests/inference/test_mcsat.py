@@ -83,7 +83,7 @@ def test_infer_mcsat_matches_exact(model: str) -> None:
 
 
 def test_auto_sends_near_deterministic_components_to_mcsat() -> None:
-    soft = DOMAIN + "1 A(x) <=> B(x)\n0.5 A(x) ^ C(x)\nB(I1) v B(I2) v B(I3) v B(I4) v A(I1)\n"
+    soft = DOMAIN + "1 A(x) <=> B(x)\n0.5 A(x) ^ C(x)\n0.3 B(I1) v B(I2) v B(I3) v B(I4) v A(I1)\n"
     # a heavy weight on a single atom is a field, not a coupling: Gibbs samples it exactly
     field = soft + "8 A(I1)\n"
     cases = ((soft, "gibbs"), (field, "gibbs"), (MODELS["hard_equivalence"], "mcsat"))

@@ -126,6 +126,12 @@ def register(commands: Any) -> None:
         "--format json, a JSON error on stdout) instead of a warning",
     )
     parser.add_argument(
+        "--unweighted-as-zero",
+        action="store_true",
+        help="infer with weight 0 for soft formulas written without a weight (by default "
+        "they are an error, as in Alchemy: their weights are for mlncla learn to fill)",
+    )
+    parser.add_argument(
         "--explain",
         action="append",
         default=[],
@@ -177,6 +183,7 @@ def run(args: argparse.Namespace) -> int:
             exact_max_table=args.exact_max_table,
             grounding=grounding,
             strict=args.strict,
+            unweighted_as_zero=args.unweighted_as_zero,
             progress=progress,
         )
     explanations = [explain(result, atom.replace(" ", "")) for atom in args.explain]

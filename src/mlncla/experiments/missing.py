@@ -172,7 +172,8 @@ def with_blocks(mln: MLN, predicates: Sequence[str]) -> MLN:
     for name in predicates:
         decl = signature.predicate(name)
         signature = signature.with_predicate(replace(decl, block=decl.arity - 1))
-    return MLN(signature, mln.templates, mln.formulas, mln.weights, mln.hard)
+    given = mln.weights_given
+    return MLN(signature, mln.templates, mln.formulas, mln.weights, mln.hard, weights_given=given)
 
 
 @lru_cache(maxsize=2)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
@@ -17,6 +18,9 @@ from mlncla.inference.chains import effective_sample_size
 from mlncla.inference.subnetwork import LocalNetwork
 from mlncla.options import Integer, Real, validate
 from mlncla.registry import Registry
+
+if TYPE_CHECKING:
+    from mlncla.inference.tempering import TemperingReport
 
 __all__ = [
     "ALGORITHMS",
@@ -90,6 +94,7 @@ class LocalSolution:
     failures: int = 0  # MC-SAT steps whose constraints could not all be kept
     moves: tuple[int, int] = (0, 0)  # SampleSAT moves proposed, accepted (all chains)
     log_odds: NDArray[np.float64] | None = None  # of the marginals, accurate near 0 and 1
+    tempering: TemperingReport | None = None  # the ladder and swap rates, if tempered
 
 
 def run_mcsat(
@@ -140,8 +145,21 @@ def run_maxwalksat(
     return maxwalksat_map(local, options, progress)
 
 
+def run_tempering(
+    local: LocalNetwork, options: SamplerOptions, progress: Progress = None
+) -> LocalSolution:
+    """Parallel tempering (:mod:`mlncla.inference.tempering`): over Gibbs sweeps, or over
+    MC-SAT iterations when ``local`` has hard factors (which tempered Gibbs cannot cross).
+    """
+    from mlncla.inference.tempering import tempered_gibbs, tempered_mcsat
+
+    solver = tempered_mcsat if local.factor_hard.any() else tempered_gibbs
+    return solver(local, options, progress)
+
+
 ALGORITHMS: Registry[Callable[[LocalNetwork, SamplerOptions, Progress], LocalSolution]]
 ALGORITHMS = Registry("inference algorithm")
 ALGORITHMS.register("mcsat", run_mcsat)
 ALGORITHMS.register("gibbs", run_gibbs)
 ALGORITHMS.register("maxwalksat", run_maxwalksat)
+ALGORITHMS.register("tempering", run_tempering)

@@ -76,12 +76,14 @@ def check_convergence(
     strict: bool,
     exact_max_table: int,
     needed_table: int = 0,
+    tempered: bool = False,
 ) -> list[str]:
     """The summary line (none if every sampled component converged), or, if ``strict``,
     a :class:`ConvergenceError` carrying it.
 
     ``needed_table`` is the least table elimination would need on the sampled components
-    (0 if unknown); the advice names it when it is within ``MAX_TABLE``.
+    (0 if unknown); the advice names it when it is within ``MAX_TABLE``. Unless some
+    component was ``tempered`` already, it advises parallel tempering.
 
     >>> check_convergence([], 0, strict=True, exact_max_table=16)
     []
@@ -89,14 +91,17 @@ def check_convergence(
     ...                         exact_max_table=16, needed_table=64)[0])
     ... # doctest: +NORMALIZE_WHITESPACE
     not converged: 1 sampled component; the worst has 30 atoms, split R-hat 4.20 at P(A);
-    use more samples and burn-in (--samples, --burn-in), --method mcsat, or
-    --exact-max-table 64 so that elimination can solve it exactly
+    use more samples and burn-in (--samples, --burn-in), --method mcsat, --method
+    tempering (parallel tempering), or --exact-max-table 64 so that elimination can solve
+    it exactly
     """
     if not unconverged and not failures:
         return []
     advice = ["more samples and burn-in (--samples, --burn-in)"]
     if any(u.sampler == "gibbs" for u in unconverged):
         advice.append("--method mcsat")
+    if unconverged and not tempered:
+        advice.append("--method tempering (parallel tempering)")
     if exact_max_table == 0:
         advice.append("a non-zero --exact-max-table so that elimination can solve it exactly")
     elif exact_max_table < needed_table <= MAX_TABLE:

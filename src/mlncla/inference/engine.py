@@ -29,37 +29,33 @@ from numpy.typing import NDArray
 
 from mlncla.errors import InferenceError, guard_memory
 from mlncla.grounding import (
-    Components,
     GroundingOptions,
-    GroundNetwork,
     find_components,
     ground,
 )
 from mlncla.inference.advice import gibbs_on_hard_warnings
-from mlncla.inference.algorithms import ALGORITHMS, LocalSolution, SamplerOptions
+from mlncla.inference.algorithms import LocalSolution, SamplerOptions
 from mlncla.inference.assumptions import assumption_warnings
 from mlncla.inference.chains import per_chain_samples
-from mlncla.inference.convergence import Unconverged, check_convergence, convergence_warnings
+from mlncla.inference.convergence import check_convergence
 from mlncla.inference.dispatch import solve_exact_part
 from mlncla.inference.queries import resolve_query
 from mlncla.inference.result import Diagnostics, InferenceResult
-from mlncla.inference.subnetwork import select_components
+from mlncla.inference.sampling import (
+    NEAR_DETERMINISTIC_WEIGHT,
+    near_deterministic,
+    sampler_groups,
+    solve_sampled,
+)
+from mlncla.inference.unweighted import check_weighted
 from mlncla.model.evidence import Database, Evidence
 from mlncla.model.mln import MLN
 from mlncla.model.query import QueryAtom
 from mlncla.options import Flag, InstanceOf, Integer, OneOf, resolve, validate
 
-__all__ = ["InferenceOptions", "infer"]
+__all__ = ["NEAR_DETERMINISTIC_WEIGHT", "InferenceOptions", "infer"]
 
-METHODS = ("auto", "exact", "mcsat", "gibbs", "map")
-
-# ``auto`` samples a component by Gibbs unless it has a hard factor or one with |w| at
-# least this. A single-site Gibbs flip against a factor of weight w is taken with
-# probability about e^-w: at |w| = 5 that is 1 in 150 sweeps, so a variable is still
-# resampled several times within a default run of 1000 sweeps, and Gibbs (cheaper per
-# sweep, and on weakly coupled models mixing better) is accurate; above it the chain
-# can freeze, which is what MC-SAT's slice moves are for (Poon & Domingos 2006, sec. 5).
-NEAR_DETERMINISTIC_WEIGHT = 5.0
+METHODS = ("auto", "exact", "mcsat", "gibbs", "tempering", "map")
 
 logger = logging.getLogger(__name__)
 
@@ -87,6 +83,9 @@ class InferenceOptions:
     strict
         A sampled component that has not converged is a
         :class:`~mlncla.errors.ConvergenceError` instead of a warning.
+    unweighted_as_zero
+        Infer with weight 0 for soft formulas written without a weight (by default they
+        are an :class:`~mlncla.inference.unweighted.UnweightedFormulaError`, as in Alchemy).
 
     >>> InferenceOptions(method="mcsat", samples=500).samples
     500
@@ -101,6 +100,7 @@ class InferenceOptions:
     chains: int = 4
     grounding: GroundingOptions | None = None
     strict: bool = False
+    unweighted_as_zero: bool = False
 
     def __post_init__(self) -> None:
         validate(
@@ -114,6 +114,7 @@ class InferenceOptions:
             chains=Integer(low=1, high=64),
             grounding=InstanceOf(GroundingOptions, optional=True),
             strict=Flag(),
+            unweighted_as_zero=Flag(),
         )
 
 
@@ -166,6 +167,9 @@ def infer(
         A bad query or weights.
     ConvergenceError
         With ``strict``: a sampled component has not converged.
+    UnweightedFormulaError
+        A soft formula has no weight (and neither ``weights`` nor ``unweighted_as_zero``
+        is given).
     MlnSyntaxError, UndeclaredPredicateError, ArityError, DomainError
         A query is malformed or does not fit the model.
 
@@ -180,6 +184,8 @@ def infer(
     """
     options = resolve(InferenceOptions, options, overrides)
     started = time.perf_counter()
+    if weights is None and not options.unweighted_as_zero:
+        check_weighted(mln)
     # Identical ground clauses of different formulas are merged (weights summed), as
     # Alchemy does: the same distribution with fewer factors.
     grounding = options.grounding or GroundingOptions(merge_formulas=True)
@@ -206,79 +212,54 @@ def infer(
         exact_max_table=options.exact_max_table,
     )
     exact_mask = exact.solved
-
-    n_all = len(components.variables)
-    probability = np.full(n_all, np.nan)
-    log_odds = np.full(n_all, np.nan)
-    state = np.zeros(n_all, dtype=np.int8)
-    n_eff = np.full(n_all, np.inf)
-    rhat = np.full(n_all, np.nan)
-    unsatisfied = unmet = proposed = accepted = sampled_failures = 0
-    probability[exact.variables] = exact.marginals
-    state[exact.variables] = exact.map_state
-    with np.errstate(divide="ignore", invalid="ignore"):
-        log_odds[exact.variables] = np.log(exact.marginals) - np.log1p(-exact.marginals)
+    answers = _Answers(len(components.variables))
+    answers.add_exact(exact.variables, exact.marginals, exact.map_state)
     sampled = needed[~exact_mask]
-    groups = _sampler_groups(options.method, network, components, sampled, w)
+    groups = sampler_groups(options.method, network, components, sampled, w)
     given = resolved.given_warnings(network.evidence) + assumption_warnings(
         mln, evidence, query_atoms
     )
     for message in given:
         logger.info(message)
     warnings: list[str] = []
-    unconverged: list[Unconverged] = []
     if options.method == "gibbs" and len(sampled):
-        flagged = near_deterministic(network, components, w)
+        flagged = np.logical_or(*near_deterministic(network, components, w))
         warnings += gibbs_on_hard_warnings(
             network, components, sampled, flagged, w, NEAR_DETERMINISTIC_WEIGHT
         )
-    # one progress bar over all groups: each group's count is offset by the ones before
-    per_group = options.chains * (
-        options.burn_in + per_chain_samples(options.samples, options.chains)
-    )
-    for k, (name, group) in enumerate(groups):
-        local = select_components(network, components, group, w)
-        sampler_options = SamplerOptions(
+    part = solve_sampled(
+        network,
+        components,
+        evidence,
+        groups,
+        w,
+        SamplerOptions(
             samples=options.samples,
             burn_in=options.burn_in,
-            seed=_group_seed(options.seed, k),
-            chains=1 if name == "maxwalksat" else options.chains,
+            seed=options.seed,
+            chains=options.chains,
             keep_chain=False,
-        )
-        report = None
-        if progress is not None:
-
-            def report(done: int, _total: int, offset: int = k * per_group) -> None:
-                progress(offset + done, len(groups) * per_group)
-
-        result: LocalSolution = ALGORITHMS.get(name)(local, sampler_options, report)
-        probability[local.variables] = result.marginals
-        state[local.variables] = result.state
-        n_eff[local.variables] = result.effective_samples
-        if result.log_odds is not None:
-            log_odds[local.variables] = result.log_odds
-        unsatisfied += result.unsatisfied_hard
-        unmet += result.failures
-        proposed += result.moves[0]
-        accepted += result.moves[1]
-        if result.rhat is not None:
-            rhat[local.variables] = result.rhat
-            found = convergence_warnings(evidence, components, local, result, name)
-            warnings += found[0]
-            unconverged += found[1]
-            sampled_failures += result.failures
-
+        ),
+        auto=options.method == "auto",
+        progress=progress,
+    )
+    for variables, result in zip(part.variables, part.solutions, strict=True):
+        answers.add_sampled(variables, result)
+    warnings += part.warnings
     warnings += check_convergence(
-        unconverged,
-        sampled_failures,
+        part.unconverged,
+        part.failures,
         strict=options.strict,
         exact_max_table=options.exact_max_table,
         needed_table=exact.needed_table,
+        tempered=part.tempered > 0,
     )
 
     for message in warnings:
         logger.warning(message)
     is_map = options.method == "map"
+    tempering = [r.tempering for r in part.solutions if r.tempering is not None]
+    probability, state = answers.probability, answers.state
     diagnostics = Diagnostics(
         method=options.method,
         wall_time=time.perf_counter() - started,
@@ -292,6 +273,10 @@ def infer(
         needed_table=exact.needed_table,
         solvers=exact.reasons,
         sampled_components=int((~exact_mask).sum()),
+        tempered_components=part.tempered,
+        retempered_components=part.retempered,
+        temperatures=max((t.levels for t in tempering), default=0),
+        swap_acceptance=min((min(t.swap_acceptance, default=1.0) for t in tempering), default=None),
         factors=network.factor_count,
         clauses=network.clause_count,
         literals=network.literal_count,
@@ -299,69 +284,62 @@ def infer(
         if is_map or not len(sampled)
         else options.chains * per_chain_samples(options.samples, options.chains),
         burn_in=0 if is_map or not len(sampled) else options.burn_in,
-        unsatisfied_hard=unsatisfied,
-        effective_samples=n_eff[query_vars],
+        unsatisfied_hard=answers.unsatisfied,
+        effective_samples=answers.n_eff[query_vars],
         chains=0 if is_map or not len(sampled) else options.chains,
-        samplers={name: len(group) for name, group in groups},
-        rhat=rhat[query_vars],
+        samplers=part.samplers,
+        rhat=answers.rhat[query_vars],
         warnings=tuple(given + warnings),
-        unmet_requirements=unmet,
-        moves_proposed=proposed,
-        moves_accepted=accepted,
+        unmet_requirements=answers.unmet,
+        moves_proposed=answers.proposed,
+        moves_accepted=answers.accepted,
     )
     return InferenceResult(
         index=index,
         atoms=query_atoms,
         probabilities=state[query_vars].astype(np.float64) if is_map else probability[query_vars],
         state=state[query_vars] if is_map else None,
-        exact=np.isinf(n_eff[query_vars]),
+        exact=np.isinf(answers.n_eff[query_vars]),
         diagnostics=diagnostics,
         network=network,
         components=components,
         weights=w,
-        log_odds=None if is_map else log_odds[query_vars],
+        log_odds=None if is_map else answers.log_odds[query_vars],
         variable_probabilities=None if is_map else probability,
     )
 
 
-def near_deterministic(
-    network: GroundNetwork, components: Components, w: NDArray[np.float64]
-) -> NDArray[np.bool_]:
-    """Per component: has it a hard factor, or one over several atoms with |w| >=
-    NEAR_DETERMINISTIC_WEIGHT? A heavy factor on one atom (merged unit clauses: a person
-    with four smoking friends gets 4 x 2.2 on Smokes) is only a strong field on that
-    atom, which a Gibbs update samples exactly; it is couplings that freeze a chain."""
-    literals = np.diff(network.clause_literal_ptr[network.factor_clause_ptr])
-    heavy = np.abs(network.factor_weights(w)) >= NEAR_DETERMINISTIC_WEIGHT
-    flagged = network.factor_hard | (heavy & (literals > 1))
-    owner = components.component_of_factor
-    out = np.zeros(components.count, dtype=bool)
-    out[owner[flagged & (owner >= 0)]] = True
-    return out
+class _Answers:
+    """Per unknown atom of the solved components: marginal, log-odds, state, n_eff, R-hat."""
 
+    def __init__(self, n: int) -> None:
+        self.probability = np.full(n, np.nan)
+        self.log_odds = np.full(n, np.nan)
+        self.state = np.zeros(n, dtype=np.int8)
+        self.n_eff = np.full(n, np.inf)
+        self.rhat = np.full(n, np.nan)
+        self.unsatisfied = self.unmet = self.proposed = self.accepted = 0
 
-def _sampler_groups(
-    method: str,
-    network: GroundNetwork,
-    components: Components,
-    sampled: NDArray[np.int64],
-    w: NDArray[np.float64],
-) -> list[tuple[str, NDArray[np.int64]]]:
-    """Which algorithm solves which of the sampled components."""
-    if not len(sampled):
-        return []
-    if method == "map":
-        return [("maxwalksat", sampled)]
-    if method in ("gibbs", "mcsat"):
-        return [(method, sampled)]
-    if method == "exact":
-        return [("mcsat", sampled)]
-    hard = near_deterministic(network, components, w)[sampled]
-    groups = [("gibbs", sampled[~hard]), ("mcsat", sampled[hard])]
-    return [(name, group) for name, group in groups if len(group)]
+    def add_exact(
+        self,
+        variables: NDArray[np.int64],
+        marginals: NDArray[np.float64],
+        map_state: NDArray[np.int8],
+    ) -> None:
+        self.probability[variables] = marginals
+        self.state[variables] = map_state
+        with np.errstate(divide="ignore", invalid="ignore"):
+            self.log_odds[variables] = np.log(marginals) - np.log1p(-marginals)
 
-
-def _group_seed(seed: int | None, k: int) -> int | None:
-    if seed is None:
-        return None
-    return int(np.random.SeedSequence([seed, k]).generate_state(1, dtype=np.uint64)[0] >> 1)
+    def add_sampled(self, variables: NDArray[np.int64], result: LocalSolution) -> None:
+        self.probability[variables] = result.marginals
+        self.state[variables] = result.state
+        self.n_eff[variables] = result.effective_samples
+        if result.log_odds is not None:
+            self.log_odds[variables] = result.log_odds
+        if result.rhat is not None:
+            self.rhat[variables] = result.rhat
+        self.unsatisfied += result.unsatisfied_hard
+        self.unmet += result.failures
+        self.proposed += result.moves[0]
+        self.accepted += result.moves[1]

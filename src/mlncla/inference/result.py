@@ -34,6 +34,11 @@ class Diagnostics:
     over eliminated components (0 and -1 if none), ``needed_table`` the least table a
     component left to sampling would have needed (0 if none), and ``solvers`` says in one
     line per solver which components it took and why.
+
+    ``tempered_components`` were sampled by parallel tempering (``retempered_components``
+    of them after a Gibbs or MC-SAT run whose chains disagreed); ``temperatures`` is the
+    most levels a ladder had, ``swap_acceptance`` the lowest exchange rate between two
+    adjacent levels while sampling (None if nothing was tempered).
     """
 
     method: str
@@ -62,6 +67,10 @@ class Diagnostics:
     treewidth: int = -1
     needed_table: int = 0
     solvers: tuple[str, ...] = ()
+    tempered_components: int = 0
+    retempered_components: int = 0
+    temperatures: int = 0
+    swap_acceptance: float | None = None
 
     @property
     def acceptance(self) -> float | None:
@@ -93,6 +102,10 @@ class Diagnostics:
             "needed_table": self.needed_table,
             "solvers": list(self.solvers),
             "sampled_components": self.sampled_components,
+            "tempered_components": self.tempered_components,
+            "retempered_components": self.retempered_components,
+            "temperatures": self.temperatures,
+            "swap_acceptance": self.swap_acceptance,
             "factors": self.factors,
             "clauses": self.clauses,
             "literals": self.literals,

@@ -26,12 +26,13 @@ from mlncla.inference.state import (
 from mlncla.inference.subnetwork import LocalNetwork
 from mlncla.inference.walksat import maxwalksat, walksat
 
-__all__ = ["MAX_DEFAULT_VISITS", "gibbs", "maxwalksat_map", "mcsat"]
+__all__ = ["MAX_DEFAULT_VISITS", "gibbs", "initial_state", "maxwalksat_map", "mcsat", "mcsat_step"]
 
 MAX_DEFAULT_VISITS = 100
 
 
-def _initial_state(local: LocalNetwork, options: SamplerOptions, rng):  # type: ignore[no-untyped-def]
+def initial_state(local: LocalNetwork, options: SamplerOptions, rng):  # type: ignore[no-untyped-def]
+    """Kernel arrays and a world satisfying the hard factors (WalkSAT from a random one)."""
     S = kernel_arrays(local)
     D = new_state(S, rng)
     random_world(S, D)
@@ -86,7 +87,7 @@ def _run_chains(
     proposed = accepted = 0
     D = None
     for c, rng in enumerate(chain_seeds(options.seed, options.chains)):
-        S, D = _initial_state(local, options, rng)
+        S, D = initial_state(local, options, rng)
         for start, stop in batches(options.burn_in):
             failures += step(S, D, states[: stop - start], no_log_odds[: stop - start])
             done += stop - start
@@ -117,8 +118,8 @@ def _run_chains(
     )
 
 
-def mcsat(local: LocalNetwork, options: SamplerOptions, progress: Progress = None) -> LocalSolution:
-    """MC-SAT chains; see :func:`mlncla.inference.algorithms.run_mcsat`."""
+def mcsat_step(local: LocalNetwork, options: SamplerOptions) -> Callable[..., int]:
+    """The MC-SAT step ``(S, D, states, log_odds) -> failures`` with the options' settings."""
     # Any number of visits to SAT(M) leaves its uniform distribution invariant; more mix
     # the slice better but cost O(visits) moves per iteration. Past about 100 the Gibbs
     # sweep that closes each iteration does the rest: at 1000 people, 100 visits give the
@@ -144,7 +145,12 @@ def mcsat(local: LocalNetwork, options: SamplerOptions, progress: Progress = Non
             options.gibbs_sweep,
         )
 
-    return _run_chains(local, options, progress, step)
+    return step
+
+
+def mcsat(local: LocalNetwork, options: SamplerOptions, progress: Progress = None) -> LocalSolution:
+    """MC-SAT chains; see :func:`mlncla.inference.algorithms.run_mcsat`."""
+    return _run_chains(local, options, progress, mcsat_step(local, options))
 
 
 def gibbs(local: LocalNetwork, options: SamplerOptions, progress: Progress = None) -> LocalSolution:

@@ -301,7 +301,9 @@ def _learn(
     found = optimize(problem, initial[free], stopping, progress)
     weights = np.where(unobserved, given.weights, problem.expand(found.x))
     precision, precision_matrix = _precision(problem, found.x, n, options.curvature)
-    learned = MLN(given.signature, given.templates, given.formulas, weights, given.hard)
+    learned = MLN(
+        given.signature, given.templates, given.formulas, weights, given.hard, weights_given=True
+    )
     return LearningResult(
         mln=learned.with_signature(_model_signature(learned, mln)),
         method=method,

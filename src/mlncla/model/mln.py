@@ -101,7 +101,7 @@ class MLN:
     (2, (('c', 'C2'),), [1.0, 1.0])
     """
 
-    __slots__ = ("_formulas", "_hard", "_signature", "_templates", "_weights")
+    __slots__ = ("_formulas", "_hard", "_signature", "_templates", "_weights", "_weights_given")
 
     def __init__(
         self,
@@ -110,6 +110,8 @@ class MLN:
         formulas: Sequence[MLNFormula],
         weights: ArrayLike,
         hard: ArrayLike,
+        *,
+        weights_given: bool = False,
     ) -> None:
         w = np.array(weights, dtype=np.float64, copy=True).reshape(-1)
         h = np.array(hard, dtype=bool, copy=True).reshape(-1)
@@ -125,6 +127,7 @@ class MLN:
         self._formulas = tuple(formulas)
         self._weights: NDArray[np.float64] = _readonly(w)
         self._hard: NDArray[np.bool_] = _readonly(h)
+        self._weights_given = weights_given
 
     # -- construction --------------------------------------------------------------------
     @classmethod
@@ -166,7 +169,9 @@ class MLN:
                 formulas.append(MLNFormula(formula, index, binding))
                 weights.append(template.initial_weight if old is None else self._weights[old])
                 hard.append(template.hard)
-        return MLN(signature, self._templates, formulas, weights, hard)
+        return MLN(
+            signature, self._templates, formulas, weights, hard, weights_given=self._weights_given
+        )
 
     def _same_pools(self, template: FormulaTemplate, pools: dict[str, tuple[str, ...]]) -> bool:
         var_domains = dict(template.variable_domains)
@@ -198,7 +203,7 @@ class MLN:
                     template.variable_domains,
                     template.span,
                 )
-        return MLN(self._signature, templates, self._formulas, w, self._hard)
+        return MLN(self._signature, templates, self._formulas, w, self._hard, weights_given=True)
 
     # -- access --------------------------------------------------------------------------
     @property
@@ -217,6 +222,13 @@ class MLN:
     def weights(self) -> NDArray[np.float64]:
         """Read-only float64 array, one weight per formula (0 for hard formulas)."""
         return self._weights
+
+    @property
+    def weights_given(self) -> bool:
+        """Whether every formula's weight was set (by :meth:`with_weights` or learning),
+        so that a formula written without a weight has one all the same (0 included);
+        inference refuses formulas without a weight otherwise."""
+        return self._weights_given
 
     @property
     def hard(self) -> NDArray[np.bool_]:
