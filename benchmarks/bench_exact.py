@@ -2,11 +2,14 @@
 
     python benchmarks/bench_exact.py          # writes benchmarks/results/exact.json
     python benchmarks/bench_exact.py --quick  # fewer grids and networks
-    python benchmarks/bench_exact.py --large  # also a 5,000-atom chain, a 2,000-atom tree
+    python benchmarks/bench_exact.py --large  # also a 5,000-atom chain, a 2,000-atom tree,
+                                              # 2 x 1000 steps of Yale shooting
 
 Families, each with soft and hard clauses: chains, random trees, grids of growing width
-(length 20), and a Bayesian network written as an MLN (burglary / earthquake / alarm /
-calls; households of a region share one earthquake). For every instance: treewidth and
+(length 20), a Yale-shooting model in the event calculus (load / shoot / wait per person
+and time step, the fluents Alive and Loaded unknown), and a Bayesian network written as
+an MLN (burglary / earthquake / alarm / calls; households of a region share one
+earthquake). For every instance: treewidth and
 largest table found, the time of inference by elimination (``method="exact"``,
 ``exact_max_atoms=0``: every component eliminated; warm, median of 3), of grounding alone,
 and of the solver per component (the difference, divided); and its error against
@@ -69,6 +72,24 @@ P(cell)
 1.1 Obs(a) => P(a)
 -0.4 P(a)
 Forbid(a) => !P(a).
+"""
+
+# A Yale-shooting model in the discrete event calculus (Hanks & McDermott 1987; Mueller,
+# *Commonsense Reasoning*, ch. 2): per person, actions at each time step as evidence, the
+# fluents Alive and Loaded unknown after the start; effect axioms soft (a gun may
+# misfire), inertia soft, "the dead stay dead" hard.
+EVENT_CALCULUS = """Next(time, time)
+Load(person, time)
+Shoot(person, time)
+Alive(person, time)
+Loaded(person, time)
+3 Load(p, t) ^ Next(t, s) => Loaded(p, s)
+2.5 Shoot(p, t) ^ Loaded(p, t) ^ Next(t, s) => !Alive(p, s)
+2 Shoot(p, t) ^ Next(t, s) => !Loaded(p, s)
+2 Alive(p, t) ^ !Shoot(p, t) ^ Next(t, s) => Alive(p, s)
+1.5 Loaded(p, t) ^ !Shoot(p, t) ^ Next(t, s) => Loaded(p, s)
+1.5 !Loaded(p, t) ^ !Load(p, t) ^ Next(t, s) => !Loaded(p, s)
+!Alive(p, t) ^ Next(t, s) => !Alive(p, s).
 """
 
 # P(B) = .01, P(E) = .02, P(A | B, E), P(J | A), P(M | A) (Pearl's alarm network)
@@ -192,6 +213,24 @@ def alarm(houses: int, rng: np.random.Generator) -> tuple[str, str, list[Any]]:
     return alarm_model(), "\n".join(lines) + "\n", calls
 
 
+def event_calculus(people: int, steps: int, rng: np.random.Generator) -> tuple[str, str]:
+    """Each person starts alive and unloaded at T0; at each later step loads (20 %),
+    shoots (15 %) or waits; whether the gun is loaded is observed at a few steps (5 %)."""
+    lines = [f"Next(T{t}, T{t + 1})" for t in range(steps - 1)]
+    for p in range(people):
+        lines += [f"Alive(P{p}, T0)", f"!Loaded(P{p}, T0)"]
+        for t in range(steps - 1):
+            u = rng.random()
+            if u < 0.2:
+                lines.append(f"Load(P{p}, T{t})")
+            elif u < 0.35:
+                lines.append(f"Shoot(P{p}, T{t})")
+        for t in range(1, steps):
+            if rng.random() < 0.05:
+                lines.append(f"{'' if rng.random() < 0.5 else '!'}Loaded(P{p}, T{t})")
+    return EVENT_CALCULUS, "\n".join(lines) + "\n"
+
+
 def _errors(found: dict[str, float], reference: dict[str, float]) -> dict[str, float]:
     diff = np.array([abs(found[k] - reference[k]) for k in reference])
     return {"max": float(diff.max()), "mean": float(diff.mean())}
@@ -273,6 +312,13 @@ def main() -> None:
             *grid(rows, width, rng), ["P"], ["Right", "Down", "Obs", "Forbid"]
         )
         results.append(run_case(f"grid-{rows}x{width}", mln, evidence, ["P"]))
+    # 2 x 7 unknown fluents per person: enumerated; 2 x 199: eliminated (a chain)
+    yale = [(3, 8), (2, 200)] if args.quick else [(3, 8), (4, 200)]
+    for people, steps in yale + ([(2, 1000)] if args.large else []):
+        mln, evidence = _evidence(
+            *event_calculus(people, steps, rng), ["Alive", "Loaded"], ["Next", "Load", "Shoot"]
+        )
+        results.append(run_case(f"yale-{people}x{steps}", mln, evidence, ["Alive", "Loaded"]))
     for houses in (3, 8) if args.quick else (3, 8, 40):
         text, db, calls = alarm(houses, rng)
         query = ["Burglary", "Earthquake", "Alarm", "JohnCalls", "MaryCalls"]

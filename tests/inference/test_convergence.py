@@ -43,6 +43,7 @@ def test_strict_makes_a_component_that_did_not_converge_an_error() -> None:
     assert "the worst has 12 atoms, split R-hat" in error.message
     assert error.hint is not None and "--samples" in error.hint
     assert "--method mcsat" in error.hint and "--exact-max-table" in error.hint
+    assert "--method tempering (parallel tempering)" in error.hint
 
 
 def test_by_default_the_warnings_end_with_one_summary_naming_the_worst() -> None:

@@ -43,7 +43,8 @@ def register(commands: Any) -> None:
         description="Ground MODEL.mln against the evidence and answer the query (--method "
         "auto): exactly on components small enough to enumerate, or to eliminate within "
         "--exact-max-table; by Gibbs sampling on others without hard or near-deterministic "
-        "formulas; by MC-SAT on the rest. Sampled "
+        "formulas; by MC-SAT on those with hard ones; by parallel tempering on "
+        "near-deterministic couplings and where the chains disagree. Sampled "
         "components run several chains; one that has not converged (split-R-hat > 1.1) is "
         "reported as a warning (with --strict: an error, exit status 3).",
     )

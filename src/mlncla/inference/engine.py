@@ -3,17 +3,21 @@
 ``method="auto"`` solves every component with at most ``exact_max_atoms`` unknown atoms
 exactly by enumeration, a larger one exactly by variable elimination when no table of its
 min-fill order exceeds ``exact_max_table`` entries (:mod:`mlncla.inference.dispatch`), and
-the rest by Gibbs sampling if it has no hard and no near-deterministic factor
-(|w| < ``NEAR_DETERMINISTIC_WEIGHT``), by MC-SAT otherwise. ``"exact"`` enumerates or
-eliminates every component (an error if one fits neither); ``"mcsat"`` and ``"gibbs"``
-sample every component (also the small ones) with one algorithm; ``"map"`` returns the most
-probable state (exact argmax or max-product where they fit, MaxWalkSAT on the others).
+samples the rest (:mod:`mlncla.inference.sampling`): by Gibbs sampling if it has no hard
+and no near-deterministic coupling (|w| < ``NEAR_DETERMINISTIC_WEIGHT``), by MC-SAT if it
+has hard factors, by parallel tempering if its soft couplings are near-deterministic or
+if the Gibbs or MC-SAT chains disagree. ``"exact"`` enumerates or eliminates every
+component (an error if one fits neither); ``"mcsat"``, ``"gibbs"`` and ``"tempering"``
+sample every component (also the small ones) with one algorithm; ``"map"`` returns the
+most probable state (exact argmax or max-product where they fit, MaxWalkSAT on the others).
 
 Samplers run ``chains`` chains (seeds derived from ``seed``; ``samples`` kept in total) and
 report Rao-Blackwellised marginals, their effective sample sizes and split-R-hat; a
 component whose R-hat exceeds ``RHAT_LIMIT`` is named in ``Diagnostics.warnings`` (and
 logged), followed by one summary line naming the worst; with ``strict`` it is a
 :class:`~mlncla.errors.ConvergenceError` instead (:mod:`mlncla.inference.convergence`).
+A soft formula without a weight is an error unless ``unweighted_as_zero``
+(:mod:`mlncla.inference.unweighted`).
 """
 
 from __future__ import annotations
@@ -65,7 +69,8 @@ class InferenceOptions:
     """Options of :func:`infer`, validated on construction.
 
     method
-        ``auto`` (default), ``exact``, ``mcsat``, ``gibbs`` or ``map`` (see the module).
+        ``auto`` (default), ``exact``, ``mcsat``, ``gibbs``, ``tempering`` or ``map`` (see
+        the module).
     exact_max_atoms
         Components with at most this many unknown atoms are enumerated (``auto``, ``map``).
     exact_max_table

@@ -53,7 +53,7 @@ NEAR_DETERMINISTIC_WEIGHT = 5.0
 # 0.001 off a 12,000-round reference (mean absolute error), where 1000 MC-SAT steps are
 # 0.09 off, at about twice their CPU time (benchmarks/bench_coupled.py).
 TEMPERING_CHAINS = 2
-TEMPERING_SHARE = 0.25
+TEMPERING_SHARE = 0.1
 # Tempering's hottest level puts the heaviest soft coupling at this weight (there chains
 # mix); a component without a heavier one has nothing to temper and is not sampled again.
 HOTTEST_COUPLING = 0.5
