@@ -49,11 +49,11 @@ __all__ = [
 NEAR_DETERMINISTIC_WEIGHT = 5.0
 # ``auto`` tempers with at most this many chains and this share of ``samples``: a round
 # costs one sweep per level (15-40 on coupled smokers), and the exchanges decorrelate the
-# b = 1 chain within a few rounds, so that 2 chains x 125 kept rounds at 300 people are
-# 0.001 off a 12,000-round reference (mean absolute error), where 1000 MC-SAT steps are
-# 0.09 off, at about twice their CPU time (benchmarks/bench_coupled.py).
+# b = 1 chain within a few rounds, so that 2 chains x 100 kept rounds at 300 people are
+# about 0.001 off a long tempered reference (mean absolute error), where 1000 MC-SAT
+# steps are 0.04 off (benchmarks/bench_coupled.py).
 TEMPERING_CHAINS = 2
-TEMPERING_SHARE = 0.1
+TEMPERING_SHARE = 0.2
 # Tempering's hottest level puts the heaviest soft coupling at this weight (there chains
 # mix); a component without a heavier one has nothing to temper and is not sampled again.
 HOTTEST_COUPLING = 0.5

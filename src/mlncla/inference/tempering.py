@@ -16,17 +16,22 @@ exchange their worlds with probability
 invariant. The b_0 = 1 level is therefore a chain targeting P that receives the modes hot
 replicas find by crossing barriers no single-site or slice move crosses at b = 1; its
 kernel's conditional log-odds give Rao-Blackwellised marginals as in the plain samplers.
-Only the soft score depends on b, so a level is the static arrays with weights b w, and an
-exchange swaps which world each level holds (rescaling the two scores), in O(1).
+Only the soft score depends on b, so an exchange swaps the levels of two copies (their
+weights) and never their worlds.
 
 **Ladder.** The hottest level puts the heaviest soft coupling at ``HOTTEST_COUPLING``
 (there chains mix). The ladder starts geometric with ``INITIAL_LEVELS`` levels; during
-burn-in it is re-placed ``ADAPTATIONS`` times from the measured expected rejection
-r_k = E[1 - min(1, alpha_k)] of each pair (Syed et al. 2021, sec. 5.3): with Lambda(b) the
-cumulative rejection from b = 1, the new levels sit at equal steps of Lambda, as many as
-bring the expected acceptance of each pair to about ``TARGET_ACCEPTANCE`` (at most
-``MAX_LEVELS``). After burn-in the ladder is fixed, so the kept samples come from one
-time-homogeneous chain.
+burn-in it is re-placed ``ADAPTATIONS`` times (:func:`place_ladder`): with lambda(b) =
+sd(S) / sqrt(pi) measured at each level and Lambda(b) its integral from b = 1 (the
+communication barrier of Syed et al. 2021, sec. 3), the new levels sit at equal steps of
+Lambda, as many as bring the expected acceptance of each pair to about
+``TARGET_ACCEPTANCE`` (at most ``MAX_LEVELS``). After burn-in the ladder is fixed, so the
+kept samples come from one time-homogeneous chain.
+
+**Replicas as one network.** The K copies are disjoint copies of the network in one set
+of kernel arrays (:func:`replicate`), so one compiled call sweeps them all (a call per
+copy cost more in argument passing than a small sweep); a level change rewrites the
+copy's weights.
 """
 
 from __future__ import annotations
@@ -65,7 +70,7 @@ __all__ = [
 INITIAL_LEVELS = 12
 MAX_LEVELS = 96
 TARGET_ACCEPTANCE = 0.3
-ADAPTATIONS = 3
+ADAPTATIONS = 2
 
 Step = Callable[[StaticArrays, WorldState, NDArray[np.int8], NDArray[np.float64]], int]
 StepFor = Callable[[LocalNetwork], Step]  # the kernel step for a (replicated) network
@@ -204,9 +209,11 @@ class _Replicas:
         ).astype(np.float64)
         return scores
 
-    def set_weights(self) -> None:
+    def set_weights(self, scores: NDArray[np.float64] | None = None) -> None:
+        """Weights and the total score for the current levels (``scores``: the copies')."""
         self.S.factor_weight[:] = self.weight * self.betas[self.level][self.copy_of_factor]
-        self.D.score[0] = float(np.dot(self.betas[self.level], self.scores()))
+        scores = self.scores() if scores is None else scores
+        self.D.score[0] = float(np.dot(self.betas[self.level], scores))
 
     def place(self, betas: NDArray[np.float64]) -> None:
         """Move to the levels ``betas``: each new copy starts from the world of the copy
@@ -252,7 +259,7 @@ class _Replicas:
                 self.level[cold], self.level[hot] = k + 1, k
                 changed = True
         if changed:
-            self.set_weights()
+            self.set_weights(scores)
 
     def spread(self) -> NDArray[np.float64]:
         rounds = max(self.rounds, 1)
