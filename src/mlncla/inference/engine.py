@@ -33,7 +33,9 @@ from numpy.typing import NDArray
 
 from mlncla.errors import InferenceError, guard_memory
 from mlncla.grounding import (
+    Components,
     GroundingOptions,
+    GroundNetwork,
     find_components,
     ground,
 )
@@ -47,6 +49,7 @@ from mlncla.inference.queries import resolve_query
 from mlncla.inference.result import Diagnostics, InferenceResult
 from mlncla.inference.sampling import (
     NEAR_DETERMINISTIC_WEIGHT,
+    SampledPart,
     near_deterministic,
     sampler_groups,
     solve_sampled,
@@ -220,34 +223,12 @@ def infer(
     answers = _Answers(len(components.variables))
     answers.add_exact(exact.variables, exact.marginals, exact.map_state)
     sampled = needed[~exact_mask]
-    groups = sampler_groups(options.method, network, components, sampled, w)
     given = resolved.given_warnings(network.evidence) + assumption_warnings(
         mln, evidence, query_atoms
     )
     for message in given:
         logger.info(message)
-    warnings: list[str] = []
-    if options.method == "gibbs" and len(sampled):
-        flagged = np.logical_or(*near_deterministic(network, components, w))
-        warnings += gibbs_on_hard_warnings(
-            network, components, sampled, flagged, w, NEAR_DETERMINISTIC_WEIGHT
-        )
-    part = solve_sampled(
-        network,
-        components,
-        evidence,
-        groups,
-        w,
-        SamplerOptions(
-            samples=options.samples,
-            burn_in=options.burn_in,
-            seed=options.seed,
-            chains=options.chains,
-            keep_chain=False,
-        ),
-        auto=options.method == "auto",
-        progress=progress,
-    )
+    part, warnings = _sample(options, network, components, evidence, sampled, w, progress)
     for variables, result in zip(part.variables, part.solutions, strict=True):
         answers.add_sampled(variables, result)
     warnings += part.warnings
@@ -263,7 +244,6 @@ def infer(
     for message in warnings:
         logger.warning(message)
     is_map = options.method == "map"
-    tempering = [r.tempering for r in part.solutions if r.tempering is not None]
     probability, state = answers.probability, answers.state
     diagnostics = Diagnostics(
         method=options.method,
@@ -278,10 +258,7 @@ def infer(
         needed_table=exact.needed_table,
         solvers=exact.reasons,
         sampled_components=int((~exact_mask).sum()),
-        tempered_components=part.tempered,
-        retempered_components=part.retempered,
-        temperatures=max((t.levels for t in tempering), default=0),
-        swap_acceptance=min((min(t.swap_acceptance, default=1.0) for t in tempering), default=None),
+        **part.tempering_diagnostics(),
         factors=network.factor_count,
         clauses=network.clause_count,
         literals=network.literal_count,
@@ -312,6 +289,43 @@ def infer(
         log_odds=None if is_map else answers.log_odds[query_vars],
         variable_probabilities=None if is_map else probability,
     )
+
+
+def _sample(
+    options: InferenceOptions,
+    network: GroundNetwork,
+    components: Components,
+    evidence: Evidence,
+    sampled: NDArray[np.int64],
+    w: NDArray[np.float64],
+    progress: Callable[[int, int], None] | None,
+) -> tuple[SampledPart, list[str]]:
+    """The components left by the exact solvers, by the samplers ``options.method``
+    chooses (:mod:`mlncla.inference.sampling`), and the warnings about them."""
+    warnings = []
+    if options.method == "gibbs" and len(sampled):
+        flagged = np.logical_or(*near_deterministic(network, components, w))
+        warnings += gibbs_on_hard_warnings(
+            network, components, sampled, flagged, w, NEAR_DETERMINISTIC_WEIGHT
+        )
+    sampler_options = SamplerOptions(
+        samples=options.samples,
+        burn_in=options.burn_in,
+        seed=options.seed,
+        chains=options.chains,
+        keep_chain=False,
+    )
+    part = solve_sampled(
+        network,
+        components,
+        evidence,
+        sampler_groups(options.method, network, components, sampled, w),
+        w,
+        sampler_options,
+        auto=options.method == "auto",
+        progress=progress,
+    )
+    return part, warnings
 
 
 class _Answers:

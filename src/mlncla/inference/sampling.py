@@ -18,6 +18,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -74,6 +75,17 @@ class SampledPart:
     failures: int = 0
     tempered: int = 0  # components tempered (directly or after their chains disagreed)
     retempered: int = 0  # of which after a plain sampler's chains disagreed
+
+    def tempering_diagnostics(self) -> dict[str, Any]:
+        """The :class:`~mlncla.inference.result.Diagnostics` fields about tempering."""
+        reports = [r.tempering for r in self.solutions if r.tempering is not None]
+        rates = [min(r.swap_acceptance, default=1.0) for r in reports]
+        return {
+            "tempered_components": self.tempered,
+            "retempered_components": self.retempered,
+            "temperatures": max((r.levels for r in reports), default=0),
+            "swap_acceptance": min(rates, default=None),
+        }
 
 
 def near_deterministic(
