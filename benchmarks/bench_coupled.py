@@ -169,7 +169,7 @@ def main() -> None:
             f"mcsat error {row['mcsat_seed1']['mean_abs_error']}",
             flush=True,
         )
-    path = write_report("coupled", rows)
+        path = write_report("coupled", rows)  # after each N: a long run keeps what it did
     print(f"wrote {path}")
 
 
