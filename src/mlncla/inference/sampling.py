@@ -52,7 +52,8 @@ NEAR_DETERMINISTIC_WEIGHT = 5.0
 # costs one sweep per level (15-40 on coupled smokers), and the exchanges decorrelate the
 # b = 1 chain within a few rounds, so that 2 chains x 100 kept rounds at 300 people are
 # about 0.001 off a long tempered reference (mean absolute error), where 1000 MC-SAT
-# steps are 0.04 off (benchmarks/bench_coupled.py).
+# steps are 0.04 off -- at 4x their CPU time (8x at 1000 people, 46 levels;
+# benchmarks/bench_coupled.py).
 TEMPERING_CHAINS = 2
 TEMPERING_SHARE = 0.2
 # Tempering's hottest level puts the heaviest soft coupling at this weight (there chains
