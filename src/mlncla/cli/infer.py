@@ -44,7 +44,8 @@ def register(commands: Any) -> None:
         description="Ground MODEL.mln against the evidence and answer the query (--method "
         "auto): exactly on components small enough to enumerate, or to eliminate within "
         "--exact-max-table; by Gibbs sampling on others without hard or near-deterministic "
-        "formulas; by MC-SAT on the rest. Sampled "
+        "formulas; by MC-SAT on those with hard ones; by parallel tempering on "
+        "near-deterministic couplings and where the chains disagree. Sampled "
         "components run several chains; one that has not converged (split-R-hat > 1.1) is "
         "reported as a warning (with --strict: an error, exit status 3).",
     )
@@ -183,6 +184,12 @@ def register(commands: Any) -> None:
         "--format json, a JSON error on stdout) instead of a warning",
     )
     parser.add_argument(
+        "--unweighted-as-zero",
+        action="store_true",
+        help="infer with weight 0 for soft formulas written without a weight (by default "
+        "they are an error, as in Alchemy: their weights are for mlncla learn to fill)",
+    )
+    parser.add_argument(
         "--explain",
         action="append",
         default=[],
@@ -234,6 +241,7 @@ def run(args: argparse.Namespace) -> int:
             exact_max_table=args.exact_max_table,
             grounding=grounding,
             strict=args.strict,
+            unweighted_as_zero=args.unweighted_as_zero,
             progress=progress,
         )
     explanations = [explain(result, atom) for atom in args.explain]
