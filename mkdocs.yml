@@ -10,10 +10,13 @@ nav:
   - Home: index.md
   - Command line: cli.md
   - Python API: python-api.md
+  - Inference: inference.md
   - Alchemy compatibility: alchemy.md
   - Knowledge base: knowledge-base.md
+  - Online structure learning: osl.md
   - Service and dashboard: service.md
   - Speed: speed.md
+  - Performance: performance.md
   - Results: results.md
   - Reference:
       - syntax: reference/syntax.md

@@ -74,8 +74,9 @@ def register(commands: Any) -> None:
         "--method",
         owner=InferenceOptions,
         name="method",
-        help="auto (default: exact where the component is small enough, else sampled), "
-        "exact, mcsat, gibbs or map (the most probable world, MaxWalkSAT)",
+        help="auto (default: exact where the component allows -- enumeration, else "
+        "elimination -- else sampled, tempered where coupled), exact, mcsat, gibbs, "
+        "tempering (parallel tempering) or map (the most probable world, MaxWalkSAT)",
     )
     for flag, method in (("-ms", "mcsat"), ("-p", "gibbs"), ("-a", "map")):
         parser.add_argument(

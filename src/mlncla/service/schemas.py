@@ -87,7 +87,7 @@ class QueryRequest(_Request):
     evidence_name: Name = Field("evidence.db", description="file name shown in error positions")
     query: list[Name] | None = Field(None, description="query predicates (default: the KB's)")
     explain: list[Name] = Field(default_factory=list, description="atoms to explain")
-    method: Literal["auto", "exact", "mcsat", "gibbs", "map"] = "auto"
+    method: Literal["auto", "exact", "mcsat", "gibbs", "tempering", "map"] = "auto"
     seed: int | None = Field(None, ge=0, le=MAX_SEED, description="for the sampling methods")
     timeout: Timeout = None
     closed_world: list[Name] | None = Field(

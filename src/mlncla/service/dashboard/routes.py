@@ -38,7 +38,7 @@ _NAV = (
     ("/dashboard/trajectory", "weights over steps"),
     ("/dashboard/query", "query"),
 )
-_METHODS = ("auto", "exact", "mcsat", "gibbs", "map")
+_METHODS = ("auto", "exact", "mcsat", "gibbs", "tempering", "map")
 _PAGE_ROWS = 100
 _MAX_SERIES = 32  # lines in one plot: more is unreadable
 _TEMPLATES = Environment(
