@@ -24,7 +24,7 @@ from mlncla.syntax import database_from_atoms, parse_database, parse_mln
 
 MODEL = parse_mln(
     "HasShape(object, shape)\nHasAffordance(object, action)\n"
-    "HasShape(o, +s) => HasAffordance(o, +a)"
+    "0.5 HasShape(o, +s) => HasAffordance(o, +a)"
 )
 TRAIN = parse_database(
     "HasShape(Mug, Cylinder)\nHasAffordance(Mug, Pour)\n"

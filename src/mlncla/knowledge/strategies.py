@@ -154,7 +154,7 @@ class Laplace:
     >>> laplace.prior(Triplet(0.5, 10.0, 4.0), 2.0)
     (0.5, 0.5)
     >>> laplace.merge(Triplet(0.5, 10.0, 4.0), Triplet(0.7, 5.0, 6.0))
-    (Triplet(weight=0.7, count=15.0, precision=6.0), 'new')
+    (Triplet(weight=0.7, count=15.0, precision=6.0, accumulator=None), 'new')
     """
 
     name: str = "laplace"
