@@ -29,6 +29,7 @@ class Components:
 
     @property
     def count(self) -> int:
+        """The number of components."""
         return len(self.sizes)
 
     def variable_of(self, atoms: NDArray[np.int64]) -> NDArray[np.int64]:
@@ -40,6 +41,7 @@ class Components:
         return _variable_index(self.variables, atoms)
 
     def variables_of(self, component: int) -> NDArray[np.int64]:
+        """Variable indices (positions in ``variables``) of one component's atoms, ascending."""
         return np.flatnonzero(self.component_of_variable == component)
 
 
@@ -86,6 +88,27 @@ def connected_labels(
 
 
 def find_components(network: GroundNetwork) -> Components:
+    """Split the unknown atoms of a ground network into connected components.
+
+    Atoms, factors and exactly-one blocks are the nodes of one graph; a literal joins its
+    variable to its factor and a block member joins its variable to its block. Components are
+    numbered in the order of their first (smallest) variable.
+
+    Parameters
+    ----------
+    network : GroundNetwork
+        A network whose factors mention only unknown atoms (evidence already applied).
+
+    Returns
+    -------
+    Components
+        The unknown atoms and the component of each variable, factor and block.
+
+    Raises
+    ------
+    AssertionError
+        If a factor refers to an atom fixed by evidence (a grounding defect, not user input).
+    """
     variables = network.unknown_atoms()
     n_var, n_fac, n_blk = len(variables), network.factor_count, network.block_count
     literal_var = _variable_index(variables, network.literal_atom)

@@ -36,6 +36,10 @@ class Layout:
 
 
 def layout(program: FormulaProgram) -> Layout:
+    """Precompute the literal layout of ``program``: clause of each literal, clause starts,
+    which literals are atoms, their signs, and the literal pairs on one predicate in one
+    clause (which may ground to the same atom).
+    """
     literals = [lit for clause in program.clauses for lit in clause]
     lengths = [len(c) for c in program.clauses]
     clause_of = np.repeat(np.arange(len(lengths)), lengths).astype(np.int64)
@@ -70,6 +74,9 @@ class Evaluation:
 
     @property
     def factor_false(self) -> NDArray[np.bool_]:
+        """Per binding row, whether the grounding is false given the evidence: some clause is
+        neither satisfied nor open.
+        """
         return np.asarray((~self.clause_sat & ~self.clause_open).any(axis=1), dtype=np.bool_)
 
 

@@ -39,6 +39,7 @@ class TemplateJob:
 
     @property
     def count(self) -> int:
+        """The number of formula slots (``+`` combinations) of the job; -1 entries included."""
         return len(self.formulas)
 
 
@@ -48,6 +49,27 @@ def _strides(program: FormulaProgram, positions: tuple[int, ...]) -> tuple[int, 
 
 
 def template_jobs(mln: MLN, evidence: Evidence) -> list[TemplateJob]:
+    """The grounding jobs of an MLN: one per template, or one per skeleton group of
+    templates that differ only in their constants.
+
+    Parameters
+    ----------
+    mln : MLN
+        The model; its formulas must be laid out as ``MLN.with_signature`` expands them.
+    evidence : Evidence
+        The evidence whose signature and atom index the programs are compiled against.
+
+    Returns
+    -------
+    list of TemplateJob
+        The jobs, in template order (a group's job at its first template).
+
+    Raises
+    ------
+    FormulaSizeError
+        If a formula has too many bindings or literals to ground; the message names the
+        formula and where it is written.
+    """
     starts = np.concatenate(([0], np.cumsum(mln.template_sizes()))).astype(np.int64)
     grouped = skeleton_groups(mln, evidence.signature)
     in_group = {t: group for group in grouped for t in group.templates}

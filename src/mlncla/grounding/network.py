@@ -56,38 +56,47 @@ class GroundNetwork:
 
     @property
     def factor_formula(self) -> NDArray[np.int64]:
+        """Formula index of each factor (the first term's, when formulas are merged)."""
         return self.factors.factor_formula
 
     @property
     def factor_multiplicity(self) -> NDArray[np.float64]:
+        """Identical groundings merged into each factor (first term only, if formulas merged)."""
         return self.factors.factor_multiplicity
 
     @property
     def factor_clause_ptr(self) -> NDArray[np.int64]:
+        """CSR pointer: factor ``f`` has clauses ``factor_clause_ptr[f]`` to ``[f + 1]``."""
         return self.factors.factor_clause_ptr
 
     @property
     def clause_literal_ptr(self) -> NDArray[np.int64]:
+        """CSR pointer: clause ``c`` has literals ``clause_literal_ptr[c]`` to ``[c + 1]``."""
         return self.factors.clause_literal_ptr
 
     @property
     def literal_atom(self) -> NDArray[np.int64]:
+        """Ground atom id of each literal."""
         return self.factors.literal_atom
 
     @property
     def literal_positive(self) -> NDArray[np.bool_]:
+        """Sign of each literal: True for an atom, False for a negated atom."""
         return self.factors.literal_positive
 
     @property
     def factor_term_ptr(self) -> NDArray[np.int64] | None:
+        """CSR pointer from factors into the term arrays; None unless formulas were merged."""
         return self.factors.factor_term_ptr
 
     @property
     def term_formula(self) -> NDArray[np.int64] | None:
+        """Formula index of each term of a merged factor; None unless formulas were merged."""
         return self.factors.term_formula
 
     @property
     def term_multiplicity(self) -> NDArray[np.float64] | None:
+        """Multiplicity of each term of a merged factor; None unless formulas were merged."""
         return self.factors.term_multiplicity
 
     @property
@@ -97,22 +106,27 @@ class GroundNetwork:
 
     @property
     def factor_count(self) -> int:
+        """The number of undecided factors."""
         return len(self.factor_formula)
 
     @property
     def clause_count(self) -> int:
+        """The number of clauses over all factors."""
         return len(self.clause_literal_ptr) - 1
 
     @property
     def literal_count(self) -> int:
+        """The number of literals over all clauses."""
         return len(self.literal_atom)
 
     @property
     def block_count(self) -> int:
+        """The number of exactly-one blocks."""
         return len(self.block_ptr) - 1
 
     @property
     def factor_hard(self) -> NDArray[np.bool_]:
+        """Whether each factor grounds a hard formula (first term only, if formulas merged)."""
         return self.mln.hard[self.factor_formula]
 
     def factor_weights(self, weights: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
@@ -146,6 +160,7 @@ class GroundNetwork:
         )
 
     def unknown_atoms(self) -> NDArray[np.int64]:
+        """Ids of the ground atoms that the evidence leaves unknown, ascending."""
         return np.flatnonzero(self.evidence == -1).astype(np.int64)
 
     def factor_atoms(self, factor: int) -> NDArray[np.int64]:

@@ -61,10 +61,12 @@ class FormulaProgram:
 
     @property
     def bindings(self) -> int:
+        """The number of bindings: the product of the variables' domain sizes (1 if none)."""
         return int(np.prod(self.variable_sizes, dtype=np.int64))
 
     @property
     def literal_count(self) -> int:
+        """The number of literals over all clauses."""
         return sum(len(c) for c in self.clauses)
 
     def literal_atoms(self, binding: tuple[NDArray[np.int64], ...]) -> NDArray[np.int64]:

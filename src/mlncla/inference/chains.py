@@ -80,9 +80,13 @@ class ChainStatistics:
 
     @property
     def samples(self) -> int:
+        """The number of kept samples added so far, over all chains."""
         return int(self.half_count.sum())
 
     def mean(self) -> NDArray[np.float64]:
+        """The mean conditional probability P(x = 1 | rest) of each variable over all kept
+        samples (the Rao-Blackwellised marginal); zeros before any sample.
+        """
         return np.asarray(self.half_sum.sum(axis=(0, 1)) / max(self.samples, 1))
 
     def log_odds(self) -> NDArray[np.float64]:

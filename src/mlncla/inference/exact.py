@@ -24,6 +24,12 @@ _CHUNK_CELLS = 1 << 22  # worlds x literals evaluated per array operation
 
 @dataclass(frozen=True, eq=False)
 class ExactSolution:
+    """Marginals, log partition function and MAP state of local components, by enumeration.
+
+    Arrays are indexed by local variable (``marginals``, ``map_state``) or local component
+    (``log_partition``, ``feasible``) of the :class:`LocalNetwork` that was solved.
+    """
+
     marginals: NDArray[np.float64]  # per local variable
     log_partition: NDArray[np.float64]  # per local component (relative to score 0)
     map_state: NDArray[np.int8]  # per local variable: the most probable world

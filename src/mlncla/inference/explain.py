@@ -33,6 +33,8 @@ __all__ = ["Explanation", "ExplanationTerm", "explain"]
 
 @dataclass(frozen=True, slots=True)
 class ExplanationTerm:
+    """One ground formula touching the explained atom, and its pull on the atom's log-odds."""
+
     formula: int  # index into the MLN's formulas
     text: str  # the formula, '+' constants filled in
     weight: float  # weight of this ground formula (formula weight x multiplicity)
@@ -41,11 +43,20 @@ class ExplanationTerm:
 
     @property
     def supports(self) -> bool:
+        """Whether the term raises the atom's probability (a positive contribution)."""
         return self.contribution > 0
 
 
 @dataclass(frozen=True, slots=True)
 class Explanation:
+    """Why one query atom got its probability: the ground formulas that touch it.
+
+    ``exact`` is True when the atom is alone in its component, so the terms sum to
+    ``log_odds``; otherwise the other atoms were held at ``held`` and the terms sum to the
+    log-odds given those values. ``averaged`` lists the component's unqueried unknown atoms
+    with their marginals.
+    """
+
     atom: str
     probability: float
     log_odds: float

@@ -25,10 +25,21 @@ _MASK = (1 << 64) - 1
 
 
 class SplitMix64:
+    """The SplitMix64 generator in pure Python, drawing the same numbers as the compiled kernels.
+
+    Parameters
+    ----------
+    seed : int or None
+        Seed, turned into a state as for the kernels (fresh entropy if None).
+    state : int or None
+        The 64-bit state to start from, instead of a seed.
+    """
+
     def __init__(self, seed: int | None = None, *, state: int | None = None) -> None:
         self.state = int(seed_state(seed)[0]) if state is None else int(state)
 
     def uniform(self) -> float:
+        """The next draw, uniform in [0, 1) with 53 bits of precision."""
         self.state = (self.state + 0x9E3779B97F4A7C15) & _MASK
         z = self.state
         z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & _MASK
@@ -37,6 +48,7 @@ class SplitMix64:
         return (z >> 11) * (1.0 / 9007199254740992.0)
 
     def index(self, n: int) -> int:
+        """The next draw as an integer uniform in ``0 .. n - 1``."""
         return min(int(self.uniform() * n), n - 1)
 
 

@@ -166,6 +166,7 @@ class InferenceResult:
         )
 
     def names(self) -> list[str]:
+        """The query atoms' names, as ``Smokes(Anna)``, in the order of ``atoms``."""
         return self.index.format_atoms(self.atoms)
 
     def marginals(self) -> dict[str, float]:

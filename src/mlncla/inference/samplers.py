@@ -161,6 +161,27 @@ def gibbs(local: LocalNetwork, options: SamplerOptions, progress: Progress = Non
 def maxwalksat_map(
     local: LocalNetwork, options: SamplerOptions, progress: Progress = None
 ) -> LocalSolution:
+    """The most probable world of the local components, by MaxWalkSAT.
+
+    Parameters
+    ----------
+    local : LocalNetwork
+        The components to solve.
+    options : SamplerOptions
+        ``tries``, ``max_flips`` (0: at least 100,000 or 100 per variable), ``noise``, ``seed``.
+    progress : Progress
+        Unused; accepted for the signature common to the solvers.
+
+    Returns
+    -------
+    LocalSolution
+        The best state found, also as 0/1 marginals, with infinite effective sample sizes.
+
+    Raises
+    ------
+    HardConstraintError
+        If no state satisfying every hard ground formula was found.
+    """
     S = kernel_arrays(local)
     D = new_state(S, seed_state(options.seed))
     best = np.zeros(local.n_variables, dtype=np.int8)

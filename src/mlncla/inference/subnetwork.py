@@ -38,14 +38,17 @@ class LocalNetwork:
 
     @property
     def n_variables(self) -> int:
+        """The number of local variables."""
         return len(self.variables)
 
     @property
     def n_factors(self) -> int:
+        """The number of factors of the selected components."""
         return len(self.factors)
 
     @property
     def n_blocks(self) -> int:
+        """The number of exactly-one blocks of the selected components."""
         return len(self.block_ptr) - 1
 
 
