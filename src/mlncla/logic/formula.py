@@ -72,39 +72,53 @@ class Equals:
 
 @dataclass(frozen=True, slots=True)
 class Not:
+    """``!operand``: the negation of a formula."""
+
     operand: Formula
 
 
 @dataclass(frozen=True, slots=True)
 class And:
+    """``a ^ b ^ ...``: the conjunction of two or more formulas."""
+
     operands: tuple[Formula, ...]
 
 
 @dataclass(frozen=True, slots=True)
 class Or:
+    """``a v b v ...``: the disjunction of two or more formulas."""
+
     operands: tuple[Formula, ...]
 
 
 @dataclass(frozen=True, slots=True)
 class Implies:
+    """``antecedent => consequent``."""
+
     antecedent: Formula
     consequent: Formula
 
 
 @dataclass(frozen=True, slots=True)
 class Iff:
+    """``left <=> right``: true when both sides have the same truth value."""
+
     left: Formula
     right: Formula
 
 
 @dataclass(frozen=True, slots=True)
 class Exists:
+    """``EXIST x, y body``: true when ``body`` holds for some binding of ``variables``."""
+
     variables: tuple[str, ...]
     body: Formula
 
 
 @dataclass(frozen=True, slots=True)
 class Forall:
+    """``FORALL x, y body``: true when ``body`` holds for every binding of ``variables``."""
+
     variables: tuple[str, ...]
     body: Formula
 

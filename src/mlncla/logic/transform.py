@@ -52,6 +52,7 @@ class Literal:
     positive: bool = True
 
     def negated(self) -> Literal:
+        """The same atom or equality with the opposite sign."""
         return Literal(self.atom, not self.positive)
 
 
@@ -121,6 +122,20 @@ def substitute(formula: Formula, mapping: Mapping[str, Term]) -> Formula:
 
 
 def has_quantifiers(formula: Formula) -> bool:
+    """Whether ``formula`` contains an ``EXIST`` or ``FORALL`` anywhere.
+
+    Raises
+    ------
+    TypeError
+        If ``formula`` (or a part of it) is not a formula node.
+
+    Examples
+    --------
+    >>> has_quantifiers(Exists(("x",), Atom("P", (Variable("x"),))))
+    True
+    >>> has_quantifiers(Not(Atom("P", (Constant("A"),))))
+    False
+    """
     match formula:
         case Exists() | Forall():
             return True

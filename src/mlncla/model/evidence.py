@@ -47,6 +47,10 @@ __all__ = [
 
 
 class Truth(IntEnum):
+    """The truth value of a ground atom, as stored in evidence arrays (``int8``): 1 true,
+    0 false, -1 unknown.
+    """
+
     FALSE = 0
     TRUE = 1
     UNKNOWN = -1
@@ -85,6 +89,7 @@ class Database:
         )
 
     def predicates(self) -> tuple[str, ...]:
+        """The predicates the literals mention, in order of first appearance."""
         return tuple(dict.fromkeys(lit.predicate for lit in self.literals))
 
 
@@ -142,13 +147,22 @@ class AtomIndex:
         self.size = total
 
     def count(self, predicate: str) -> int:
+        """The number of ground atoms of ``predicate``: the product of its domain sizes."""
         return math.prod(self.shapes[predicate])
 
     def span_of(self, predicate: str) -> range:
+        """The range of ground atom ids of ``predicate``."""
         start = self.offsets[predicate]
         return range(start, start + self.count(predicate))
 
     def atom_id(self, predicate: str, args: Sequence[str]) -> int:
+        """The ground atom id of ``predicate(args)``.
+
+        Raises
+        ------
+        KeyError
+            If the predicate is not in the signature or a constant is not in its domain.
+        """
         decl = self.signature.predicate(predicate)
         positions = [
             self.signature.constant_index(domain)[c]
@@ -174,6 +188,7 @@ class AtomIndex:
         return name, args
 
     def format_atom(self, atom_id: int) -> str:
+        """The atom of ``atom_id`` written as ``Friends(Anna,Bob)`` (no spaces)."""
         name, args = self.atom(atom_id)
         return f"{name}({','.join(args)})"
 
@@ -242,6 +257,7 @@ class Evidence:
 
     @property
     def signature(self) -> Signature:
+        """The signature the atom ids refer to (that of ``index``)."""
         return self.index.signature
 
     @classmethod

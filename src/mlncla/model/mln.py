@@ -46,10 +46,12 @@ class FormulaTemplate:
 
     @property
     def plus_variables(self) -> tuple[str, ...]:
+        """The ``+`` variables of the formula, in order of first appearance."""
         return _plus_variables(self.formula)
 
     @property
     def initial_weight(self) -> float:
+        """The weight the template's formulas start from: 0 if none is given or it is hard."""
         return 0.0 if self.weight is None or self.hard else float(self.weight)
 
 
@@ -216,14 +218,17 @@ class MLN:
     # -- access --------------------------------------------------------------------------
     @property
     def signature(self) -> Signature:
+        """The domains and predicates the formulas are over."""
         return self._signature
 
     @property
     def templates(self) -> tuple[FormulaTemplate, ...]:
+        """The formulas as written in the model, before ``+`` expansion."""
         return self._templates
 
     @property
     def formulas(self) -> tuple[MLNFormula, ...]:
+        """The formulas after ``+`` expansion, one per weight; each names its template."""
         return self._formulas
 
     @property
@@ -240,6 +245,7 @@ class MLN:
 
     @property
     def hard(self) -> NDArray[np.bool_]:
+        """Read-only bool array: whether each formula is hard."""
         return self._hard
 
     def template_sizes(self) -> tuple[int, ...]:

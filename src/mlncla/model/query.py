@@ -35,6 +35,7 @@ class QueryAtom:
 
     @property
     def is_ground(self) -> bool:
+        """True if the query names one ground atom (all arguments constants)."""
         return self.args is not None and not self.variables
 
     @property

@@ -98,6 +98,7 @@ class PredicateDecl:
 
     @property
     def arity(self) -> int:
+        """The number of arguments."""
         return len(self.domains)
 
 
@@ -136,15 +137,31 @@ class Signature:
 
     # -- lookups -------------------------------------------------------------------------
     def has_domain(self, name: str) -> bool:
+        """Whether a domain called ``name`` is declared."""
         return name in self._domain_map
 
     def domain(self, name: str) -> Domain:
+        """The domain called ``name``.
+
+        Raises
+        ------
+        KeyError
+            If there is no such domain (check with :meth:`has_domain`).
+        """
         return self._domain_map[name]
 
     def has_predicate(self, name: str) -> bool:
+        """Whether a predicate called ``name`` is declared."""
         return name in self._predicate_map
 
     def predicate(self, name: str) -> PredicateDecl:
+        """The declaration of the predicate called ``name``.
+
+        Raises
+        ------
+        KeyError
+            If there is no such predicate (check with :meth:`has_predicate`).
+        """
         return self._predicate_map[name]
 
     def constant_index(self, domain: str) -> Mapping[str, int]:
@@ -152,6 +169,7 @@ class Signature:
         return self._domain_map[domain].positions
 
     def domain_sizes(self, predicate: str) -> tuple[int, ...]:
+        """The size of the domain of each argument of ``predicate``."""
         return tuple(len(self._domain_map[d]) for d in self._predicate_map[predicate].domains)
 
     # -- construction --------------------------------------------------------------------

@@ -42,6 +42,7 @@ class FormulaTyping:
     new_constants: tuple[tuple[str, str], ...]
 
     def domain_of(self, variable: str) -> str:
+        """The domain of ``variable`` (a ``KeyError`` if the formula has no such variable)."""
         return dict(self.variable_domains)[variable]
 
 
