@@ -61,12 +61,15 @@ class Rule(ABC):
     """What one option may be."""
 
     @abstractmethod
-    def allows(self, value: Any) -> bool: ...
+    def allows(self, value: Any) -> bool:
+        """Whether the option may take ``value``."""
 
     @abstractmethod
-    def describe(self) -> str: ...
+    def describe(self) -> str:
+        """The allowed values in words, to follow "must be" in an error message."""
 
     def hint(self, value: Any) -> str | None:
+        """A suggestion for fixing a refused ``value``, or None (the default: no hint)."""
         return None
 
 
@@ -88,11 +91,14 @@ def _bounds(
 
 @dataclass(frozen=True)
 class Integer(Rule):
+    """An integer (``bool`` excluded) in ``low..high``, both included; None if ``optional``."""
+
     low: int | None = None
     high: int | None = None
     optional: bool = False  # None allowed
 
     def allows(self, value: Any) -> bool:
+        """Whether ``value`` is an integer within the bounds (or None when optional)."""
         if value is None:
             return self.optional
         return (
@@ -102,6 +108,7 @@ class Integer(Rule):
         )
 
     def describe(self) -> str:
+        """The allowed values in words: ``an integer >= 1``, ``an integer in 1..4``."""
         if self.low is not None and self.high is not None:
             text = f"an integer in {self.low}..{self.high}"
         else:
@@ -111,6 +118,9 @@ class Integer(Rule):
 
 @dataclass(frozen=True)
 class Real(Rule):
+    """A number (int or float; ``bool`` and NaN excluded) within the bounds, which
+    ``open_low``/``open_high`` exclude; None if ``optional``."""
+
     low: float | None = None
     high: float | None = None
     open_low: bool = False  # low itself excluded
@@ -118,6 +128,7 @@ class Real(Rule):
     optional: bool = False
 
     def allows(self, value: Any) -> bool:
+        """Whether ``value`` is a number within the bounds (or None when optional)."""
         if value is None:
             return self.optional
         if not (_is_int(value) or isinstance(value, float)) or math.isnan(value):
@@ -130,22 +141,28 @@ class Real(Rule):
         return not above
 
     def describe(self) -> str:
+        """The allowed values in words: ``a number in (0, 1]``, ``a number >= 0``."""
         bounds = _bounds(self.low, self.high, open_low=self.open_low, open_high=self.open_high)
         text = "a number" + bounds
         return text + " or None" if self.optional else text
 
 
 class OneOf(Rule):
+    """One of the given values, compared by value and by type (``1`` is not ``True``)."""
+
     def __init__(self, *values: Any) -> None:
         self.values = values
 
     def allows(self, value: Any) -> bool:
+        """Whether ``value`` equals one of the values and has its type."""
         return any(value == v and type(value) is type(v) for v in self.values)
 
     def describe(self) -> str:
+        """The allowed values in words: ``one of 'exact', 'mcsat'``."""
         return "one of " + ", ".join(repr(v) for v in self.values)
 
     def hint(self, value: Any) -> str | None:
+        """The closest allowed string to a string ``value`` (``did you mean 'mcsat'?``), or None."""
         names = [v for v in self.values if isinstance(v, str)]
         if not isinstance(value, str):
             return None
@@ -154,14 +171,18 @@ class OneOf(Rule):
 
 
 class InstanceOf(Rule):
+    """An instance of ``kind`` (or None if ``optional``)."""
+
     def __init__(self, kind: type, *, optional: bool = False) -> None:
         self.kind = kind
         self.optional = optional
 
     def allows(self, value: Any) -> bool:
+        """Whether ``value`` is an instance of ``kind`` (or None when optional)."""
         return (value is None and self.optional) or isinstance(value, self.kind)
 
     def describe(self) -> str:
+        """The allowed values in words: ``a Signature``, ``a Path or None``."""
         text = f"a {self.kind.__name__}"
         return text + " or None" if self.optional else text
 
@@ -174,15 +195,18 @@ class Each(Rule):
         self.nonempty = nonempty
 
     def allows(self, value: Any) -> bool:
+        """Whether ``value`` is a tuple or list (not a string) whose every item is allowed."""
         if isinstance(value, str) or not isinstance(value, tuple | list):
             return False
         return (len(value) > 0 or not self.nonempty) and all(self.item.allows(v) for v in value)
 
     def describe(self) -> str:
+        """The allowed values in words: ``one or more of: an integer >= 1``."""
         many = "one or more" if self.nonempty else "any number"
         return f"{many} of: {self.item.describe()}"
 
     def hint(self, value: Any) -> str | None:
+        """For a string, how to write a one-item tuple; else the first refused item's hint."""
         if isinstance(value, str):
             return f"a string is not a sequence: write ({value!r},)"
         if isinstance(value, tuple | list):
@@ -199,17 +223,23 @@ class AnyOf(Rule):
         self.rules = rules
 
     def allows(self, value: Any) -> bool:
+        """Whether any of the rules allows ``value``."""
         return any(rule.allows(value) for rule in self.rules)
 
     def describe(self) -> str:
+        """The rules' descriptions joined by ``or``."""
         return " or ".join(rule.describe() for rule in self.rules)
 
 
 class Flag(Rule):
+    """A ``bool``: ``True`` or ``False`` (not 0 or 1)."""
+
     def allows(self, value: Any) -> bool:
+        """Whether ``value`` is a ``bool``."""
         return isinstance(value, bool)
 
     def describe(self) -> str:
+        """The allowed values in words: ``True or False``."""
         return "True or False"
 
 

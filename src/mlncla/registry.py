@@ -36,11 +36,25 @@ class Registry(Generic[T]):
         self._items: dict[str, T] = {}
 
     def register(self, name: str, item: T, *, replace: bool = False) -> None:
+        """Register ``item`` under ``name``.
+
+        Raises
+        ------
+        ValueError
+            If ``name`` is already registered and ``replace`` is False.
+        """
         if name in self._items and not replace:
             raise ValueError(f"{self.kind} {name!r} is already registered")
         self._items[name] = item
 
     def get(self, name: str) -> T:
+        """The item registered under ``name``.
+
+        Raises
+        ------
+        UnknownNameError
+            If ``name`` is not registered; the message lists the valid names and the closest one.
+        """
         try:
             return self._items[name]
         except KeyError:
@@ -52,6 +66,7 @@ class Registry(Generic[T]):
         ) from None
 
     def names(self) -> tuple[str, ...]:
+        """The registered names, sorted."""
         return tuple(sorted(self._items))
 
     def __contains__(self, name: object) -> bool:

@@ -52,6 +52,26 @@ def _candidates(name: str, environ: Mapping[str, str] | None) -> Iterator[Path]:
 
 
 def cache_candidates(name: str, environ: Mapping[str, str] | None = None) -> list[Path]:
+    """The cache directories tried for ``name``, in order of preference, usable or not.
+
+    Parameters
+    ----------
+    name : str
+        The cache's name (``"numba"``, ``"models"``): the last path component.
+    environ : Mapping or None
+        The environment to read ``XDG_CACHE_HOME`` from (``os.environ`` if None).
+
+    Returns
+    -------
+    list of Path
+        ``$XDG_CACHE_HOME/mlncla/<name>`` (if set), ``~/.cache/mlncla/<name>`` (if there is a
+        home directory) and ``$TMPDIR/mlncla-<name>-<uid>``.
+
+    Examples
+    --------
+    >>> str(cache_candidates("models", {"XDG_CACHE_HOME": "/srv/cache"})[0])
+    '/srv/cache/mlncla/models'
+    """
     return list(_candidates(name, environ))
 
 
