@@ -42,6 +42,7 @@ FRESH_PREFIX = "funcVar"
 
 
 def is_placeholder(term: Term) -> bool:
+    """Whether ``term`` is a variable the parser put in place of a function term."""
     return isinstance(term, Variable) and term.name.startswith(_PLACEHOLDER)
 
 

@@ -27,6 +27,8 @@ class LineContinuation:
     always_accept = ("_NL",)
 
     def process(self, stream: Iterator[Token]) -> Iterator[Token]:
+        """The token stream without the newlines inside brackets or after an operator or
+        comma, where a statement continues on the next line."""
         depth = 0
         previous: str | None = None
         for token in stream:

@@ -77,6 +77,28 @@ class ModelBuilder:
         self.inherited = {p.name for p in self.signature.predicates}
 
     def run(self, source: SourceText, directory: Path | None) -> None:
+        """Add the statements of ``source`` and of the files it includes, in file order.
+
+        Parameters
+        ----------
+        source : SourceText
+            The text to read.
+        directory : Path or None
+            Where relative ``#include`` paths of ``source`` are resolved (None: the working
+            directory).
+
+        Raises
+        ------
+        MlnSyntaxError
+            If a statement is malformed or a formula is nested too deeply to check.
+        DeclarationError, UndeclaredPredicateError, ArityError, TypeConflictError
+            If a declaration or formula contradicts the signature or the declarations.
+        UnsupportedSyntaxError
+            If a statement uses syntax of another system (a Tuffy ``*`` declaration).
+        IncludeError
+            If an included file cannot be found or read, is part of a cycle, or the chain of
+            includes is too deep.
+        """
         # An explicit stack of open files, not recursion: include chains of any depth up
         # to MAX_INCLUDE_DEPTH read without touching Python's recursion limit.
         stack: list[tuple[Iterator[object], Path | None, bool]] = [
@@ -116,9 +138,12 @@ class ModelBuilder:
 
     # -- declarations --------------------------------------------------------------------
     def type_declaration(self, statement: TypeStatement) -> None:
+        """Declare the domain of a ``name = {...}`` statement (ranges expanded)."""
         self.declare_domain(statement.name, type_constants(statement), statement.span)
 
     def declare_domain(self, name: str, constants: tuple[str, ...], span: SourceSpan) -> None:
+        """Declare domain ``name`` with ``constants``; declaring a known domain again adds
+        the new constants after its own."""
         sig = self.signature
         if sig.has_domain(name):
             old = sig.domain(name)
@@ -131,6 +156,14 @@ class ModelBuilder:
     def predicate_declaration(
         self, statement: FormulaStatement, atom: Atom | DeclarationAtom
     ) -> None:
+        """Declare the predicate of ``atom``, whose arguments name its types (``!``: its block).
+
+        Raises
+        ------
+        DeclarationError
+            If the statement has a weight or a final ``.``, an argument is not a type name, or
+            it carries a ``+``.
+        """
         if statement.weight is not None or statement.hard:
             raise DeclarationError(
                 f"predicate declaration {atom.predicate}(...) cannot have a weight or a '.'",
@@ -171,6 +204,14 @@ class ModelBuilder:
         self.declare(decl)
 
     def declare(self, decl: PredicateDecl) -> None:
+        """Add ``decl`` to the signature; the same declaration again is accepted, and a
+        predicate of the given signature may be declared again with another ``!``.
+
+        Raises
+        ------
+        DeclarationError
+            If the predicate is already declared differently.
+        """
         if self.signature.has_predicate(decl.name):
             old = self.signature.predicate(decl.name)
             redeclared = decl.name in self.inherited
@@ -268,6 +309,17 @@ class ModelBuilder:
         )
 
     def check_function(self, use: FunctionUse) -> None:
+        """Check a function term against its declaration.
+
+        Raises
+        ------
+        UndeclaredPredicateError
+            If the function is not declared.
+        DeclarationError
+            If the name is declared as a predicate, not a function.
+        ArityError
+            If the number of arguments differs from the declaration's.
+        """
         if not self.signature.has_predicate(use.name):
             raise UndeclaredPredicateError(
                 f"function '{use.name}' is not declared",

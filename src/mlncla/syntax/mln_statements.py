@@ -31,6 +31,9 @@ __all__ = [
 
 @dataclass(frozen=True, slots=True)
 class TypeStatement:
+    """``name = {A, B, 1...3}``: a type declaration, its items as lexer tokens (expanded
+    by :func:`mlncla.syntax.type_items.type_constants`)."""
+
     name: str
     items: tuple[Token, ...]
     span: SourceSpan
@@ -47,6 +50,8 @@ class DomainStatement:
 
 @dataclass(frozen=True, slots=True)
 class IncludeStatement:
+    """``#include "path"``, the path as written."""
+
     path: str
     span: SourceSpan
 
@@ -74,6 +79,9 @@ class DeclarationAtom:
 
 @dataclass(frozen=True, slots=True)
 class FormulaStatement:
+    """A formula line: its weight (None if none is written), body, whether it is hard
+    (final ``.``), positions, and the function terms written in it."""
+
     weight: float | None
     body: Formula | DeclarationAtom
     hard: bool

@@ -78,7 +78,11 @@ def _strip(node: object) -> Formula:
 
 
 class MlnTransformer(Transformer[Token, list[object]]):
-    """Builds statements; formula nodes carry spans of the tokens they came from."""
+    """Builds statements; formula nodes carry spans of the tokens they came from.
+
+    Each public method is the callback of the grammar rule of the same name (lark calls
+    it with the rule's transformed children), so they are not documented one by one.
+    """
 
     def __init__(self, source: SourceText) -> None:
         super().__init__()

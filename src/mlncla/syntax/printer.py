@@ -148,6 +148,7 @@ def format_weight(weight: float) -> str:
 
 
 def format_domain(domain: Domain) -> str:
+    """``person = {Anna, Bob}``: a domain as Alchemy text, constants quoted where needed."""
     return f"{domain.name} = {{{', '.join(format_term(Constant(c)) for c in domain.constants)}}}"
 
 

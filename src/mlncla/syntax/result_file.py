@@ -55,9 +55,11 @@ class ResultFile:
         return len(self.atoms)
 
     def names(self) -> list[str]:
+        """The atoms written as ``Smokes(Bob)``, in file order."""
         return [f"{p}({','.join(args)})" for p, args in self.atoms]
 
     def predicates(self) -> tuple[str, ...]:
+        """The predicates of the atoms, in order of first appearance."""
         return tuple(dict.fromkeys(p for p, _ in self.atoms))
 
     def marginals(self) -> dict[str, float]:

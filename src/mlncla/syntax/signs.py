@@ -23,6 +23,7 @@ MAX_STARRED = 10  # 2**10 formulas from one line
 
 
 def starred_atoms(formula: Formula) -> tuple[Atom, ...]:
+    """The atoms of ``formula`` marked with ``*``, left to right."""
     return tuple(a for a in atoms(formula) if a.predicate.startswith(STAR))
 
 

@@ -60,10 +60,13 @@ class SourceText:
         self.lines = text.splitlines()
 
     def span(self, line: int, column: int, end_column: int | None = None) -> SourceSpan:
+        """The span at ``line``:``column`` (1-based), up to ``end_column`` if given, with the
+        line's text for error excerpts (empty if ``line`` is outside the text)."""
         line_text = self.lines[line - 1] if 0 < line <= len(self.lines) else ""
         return SourceSpan(self.path, line, column, end_column, line_text)
 
     def token_span(self, token: Token) -> SourceSpan:
+        """The span of a lark token (line 1, column 1 if the token has no position)."""
         line = token.line if token.line is not None else 1
         column = token.column if token.column is not None else 1
         end = token.end_column if token.end_line == token.line else None
