@@ -22,6 +22,10 @@ __all__ = ["StepElements", "step_elements", "working_signature"]
 
 @dataclass(frozen=True)
 class StepElements:
+    """What a learning step brings, split into what the Knowledge List already knows and what is
+    new: predicates, domains, constants (by domain) and formula texts, with the signature the
+    Knowledge List grows to when the step is learned."""
+
     signature: Signature  # the Knowledge List's signature grown by the step
     known_predicates: tuple[str, ...]
     unknown_predicates: tuple[str, ...]
@@ -34,6 +38,8 @@ class StepElements:
 
     @property
     def known_fraction(self) -> float:
+        """Share of the step's predicates, domains, constants and formulas already known (1.0 for a
+        step that brings nothing)."""
         known = (
             len(self.known_predicates)
             + len(self.known_domains)

@@ -97,6 +97,25 @@ class PrecisionMatrix:
 
 @dataclass(frozen=True, eq=False)
 class KnowledgeCategory:
+    """One category of the Knowledge List: the formula templates over a set of domains, and the
+    stored triplet of each of their groundings.
+
+    Attributes
+    ----------
+    index
+        The category's number, unique in its Knowledge List.
+    domains
+        Names of the domains the category's formulas range over.
+    templates
+        The category's formula templates.
+    triplets
+        Weight, evidence count (and precision, accumulator) of each formula, keyed by
+        ``(template text, binding)``.
+    precision_matrix
+        The full precision matrix of the category's weights, kept by the ``laplace-full``
+        strategy only.
+    """
+
     index: int
     domains: frozenset[str]
     templates: tuple[FormulaTemplate, ...]
@@ -106,9 +125,11 @@ class KnowledgeCategory:
 
     @property
     def texts(self) -> tuple[str, ...]:
+        """The canonical text of each of the category's templates, in order."""
         return tuple(template_text(t) for t in self.templates)
 
     def predicates(self) -> tuple[str, ...]:
+        """Names of the predicates the category's templates use, in order of first use."""
         names: dict[str, None] = {}
         for template in self.templates:
             for atom in atoms(template.formula):
@@ -137,6 +158,19 @@ class KnowledgeCategory:
 
 @dataclass(frozen=True, eq=False)
 class KnowledgeList:
+    """What the learner knows: the signature (predicates, domains, constants) seen so far and the
+    categories of formulas with their triplets.
+
+    Attributes
+    ----------
+    signature
+        All declarations learned so far.
+    categories
+        The knowledge categories, in order of creation.
+    next_index
+        The index the next new category gets.
+    """
+
     signature: Signature
     categories: tuple[KnowledgeCategory, ...] = ()
     next_index: int = 1
@@ -161,6 +195,13 @@ class KnowledgeList:
 
     # -- access ----------------------------------------------------------------------
     def category(self, index: int) -> KnowledgeCategory:
+        """The category numbered ``index``.
+
+        Raises
+        ------
+        KeyError
+            If no category has that index.
+        """
         for c in self.categories:
             if c.index == index:
                 return c
@@ -172,6 +213,7 @@ class KnowledgeList:
         return tuple(c.index for c in self.categories if wanted & set(c.predicates()))
 
     def triplet_count(self) -> int:
+        """Number of stored triplets (formulas) over all categories."""
         return sum(len(c.triplets) for c in self.categories)
 
     # -- building --------------------------------------------------------------------

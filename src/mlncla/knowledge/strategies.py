@@ -76,8 +76,13 @@ class Triplet:
 
 
 class Strategy(Protocol):
+    """How the learner combines what it knows of a formula with what a new step teaches:
+    the prior to train the formula's weight with, and the triplet to keep afterwards."""
+
     @property
-    def name(self) -> str: ...
+    def name(self) -> str:
+        """The name the strategy is registered and stored under."""
+        ...
 
     def prior(self, old: Triplet, default_stdev: float) -> tuple[float, float] | None:
         """(mean, stdev) of the prior to train this formula's weight with, or None for the
@@ -91,23 +96,31 @@ class Strategy(Protocol):
 
 @dataclass(frozen=True)
 class Naive:
+    """Keeps the newly trained triplet, forgetting the old one."""
+
     name: str = "naive"
 
     def prior(self, old: Triplet, default_stdev: float) -> tuple[float, float] | None:
+        """None: the weight is trained with the learner's default prior."""
         return None
 
     def merge(self, old: Triplet, new: Triplet) -> tuple[Triplet, Kept]:
+        """The new triplet, unchanged."""
         return new, "new"
 
 
 @dataclass(frozen=True)
 class Conservative:
+    """Keeps whichever triplet has the larger evidence count (the old one on a tie)."""
+
     name: str = "conservative"
 
     def prior(self, old: Triplet, default_stdev: float) -> tuple[float, float] | None:
+        """None: the weight is trained with the learner's default prior."""
         return None
 
     def merge(self, old: Triplet, new: Triplet) -> tuple[Triplet, Kept]:
+        """The new triplet if its count exceeds the old one's, otherwise the old triplet."""
         if new.count > old.count:
             return new, "new"
         return old, "old"
@@ -115,12 +128,18 @@ class Conservative:
 
 @dataclass(frozen=True)
 class Balanced:
+    """Blends the two weights in proportion to their evidence counts, (z1 w1 + z2 w2) / (z1 + z2),
+    and adds the counts."""
+
     name: str = "balanced"
 
     def prior(self, old: Triplet, default_stdev: float) -> tuple[float, float] | None:
+        """None: the weight is trained with the learner's default prior."""
         return None
 
     def merge(self, old: Triplet, new: Triplet) -> tuple[Triplet, Kept]:
+        """The count-weighted mean of the two weights with the summed count (the plain mean when
+        both counts are 0)."""
         total = old.count + new.count
         if old.count == 0 and new.count == 0:
             return Triplet((old.weight + new.weight) / 2, 0.0), "blend"
@@ -139,9 +158,12 @@ class Bayes:
     count_scale: float = 100.0
 
     def prior(self, old: Triplet, default_stdev: float) -> tuple[float, float] | None:
+        """The old weight as mean, and the default stdev shrunk by
+        sqrt(1 + z1 / ``count_scale``)."""
         return old.weight, default_stdev / math.sqrt(1.0 + old.count / self.count_scale)
 
     def merge(self, old: Triplet, new: Triplet) -> tuple[Triplet, Kept]:
+        """The newly trained weight with the summed evidence count."""
         return Triplet(new.weight, old.count + new.count), "new"
 
 
@@ -154,7 +176,7 @@ class Laplace:
     >>> laplace.prior(Triplet(0.5, 10.0, 4.0), 2.0)
     (0.5, 0.5)
     >>> laplace.merge(Triplet(0.5, 10.0, 4.0), Triplet(0.7, 5.0, 6.0))
-    (Triplet(weight=0.7, count=15.0, precision=6.0), 'new')
+    (Triplet(weight=0.7, count=15.0, precision=6.0, accumulator=None), 'new')
     """
 
     name: str = "laplace"
@@ -162,11 +184,15 @@ class Laplace:
     curvature: str = "diagonal"
 
     def prior(self, old: Triplet, default_stdev: float) -> tuple[float, float] | None:
+        """The old weight as mean and 1 / sqrt(precision) as stdev, or None (the default prior) when
+        no positive precision is stored."""
         if old.precision is None or not old.precision > 0:
             return None
         return old.weight, 1.0 / math.sqrt(old.precision)
 
     def merge(self, old: Triplet, new: Triplet) -> tuple[Triplet, Kept]:
+        """The newly trained weight, the summed evidence count and the new precision (the old one if
+        the step computed none)."""
         precision = old.precision if new.precision is None else new.precision
         return Triplet(new.weight, old.count + new.count, precision), "new"
 
@@ -180,9 +206,11 @@ class Online:
     training: str = "online"
 
     def prior(self, old: Triplet, default_stdev: float) -> tuple[float, float] | None:
+        """None: online steps start from the stored weights instead of a prior."""
         return None
 
     def merge(self, old: Triplet, new: Triplet) -> tuple[Triplet, Kept]:
+        """The newly trained weight with the summed evidence count."""
         return Triplet(new.weight, old.count + new.count), "new"
 
 

@@ -155,6 +155,8 @@ def grouped_hessian_vector(
     w: NDArray[np.float64],
     v: NDArray[np.float64],
 ) -> NDArray[np.float64]:
+    """The Hessian of the grouped pseudo-log-likelihood at ``w`` times ``v`` (the arguments are
+    those of :func:`grouped_value`)."""
     if not delta.shape[0]:
         return np.zeros(delta.shape[1])
     _, p = _group_terms(delta @ w, starts)

@@ -154,12 +154,15 @@ class ConditionalLikelihood:
         return scores, log_z
 
     def value_and_gradient(self, w: NDArray[np.float64]) -> tuple[float, NDArray[np.float64]]:
+        """The conditional log-likelihood of the observed worlds at ``w``, and its gradient
+        (observed counts minus expected counts)."""
         scores, log_z = self._probabilities(w)
         p = np.exp(scores - log_z[self.component_of_row])
         value = float(scores[self.observed_rows].sum() - log_z.sum())
         return value, self.observed_counts - self._transposed @ p
 
     def hessian_vector(self, w: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The Hessian at ``w`` (minus the summed count covariances) times ``v``."""
         scores, log_z = self._probabilities(w)
         p = np.exp(scores - log_z[self.component_of_row])
         a = self.counts @ v
@@ -178,6 +181,7 @@ class ConditionalLikelihood:
         return np.asarray((means.T @ means).toarray() - second, dtype=np.float64)
 
     def hessian_diagonal(self, w: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The diagonal of the Hessian at ``w``: minus the variance of each formula's count."""
         # Var(n_i) = sum_rows p n_i^2 - sum_components (sum_{rows of c} p n_i)^2, computed
         # on the nonzeros of the count matrix grouped by (component, formula).
         scores, log_z = self._probabilities(w)
@@ -225,16 +229,20 @@ class SumObjective:
     parts: tuple[Objective, ...]
 
     def value_and_gradient(self, w: NDArray[np.float64]) -> tuple[float, NDArray[np.float64]]:
+        """The summed values and gradients of the parts at ``w``."""
         results = [part.value_and_gradient(w) for part in self.parts]
         return sum(r[0] for r in results), sum(r[1] for r in results)  # type: ignore[return-value]
 
     def hessian_vector(self, w: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The summed Hessian-vector products of the parts."""
         return sum(part.hessian_vector(w, v) for part in self.parts)  # type: ignore[return-value]
 
     def hessian_diagonal(self, w: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The summed Hessian diagonals of the parts."""
         return sum(part.hessian_diagonal(w) for part in self.parts)  # type: ignore[return-value]
 
     def hessian_matrix(self, w: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The summed dense Hessians of the parts."""
         return sum(part.hessian_matrix(w) for part in self.parts)  # type: ignore[return-value]
 
     def gradient_error(self, w: NDArray[np.float64]) -> NDArray[np.float64]:

@@ -44,6 +44,10 @@ __all__ = [
 
 @dataclass(frozen=True, slots=True)
 class LearnedWeight:
+    """One row of :meth:`LearningResult.weights_table`: a ground formula's text (with its ``+``
+    constants filled in), the index of its template in the MLN, the binding of the ``+``
+    variables, and its learned weight."""
+
     formula: str  # with the '+' constants filled in
     template: int
     binding: tuple[tuple[str, str], ...]
@@ -52,6 +56,34 @@ class LearnedWeight:
 
 @dataclass(frozen=True, eq=False)
 class LearningResult:
+    """The outcome of :func:`learn_weights`.
+
+    Attributes
+    ----------
+    mln
+        The MLN with the learned weights.
+    method, optimizer
+        The learning method and the optimizer that ran.
+    trace
+        The penalized objective after every iteration.
+    converged, iterations
+        Whether the optimizer met its stopping rule, and after how many iterations.
+    gradient_norm
+        The largest absolute gradient of the penalized objective at the end.
+    wall_time
+        Seconds spent learning.
+    unobserved
+        Per formula, True when it was not learned because it mentions a predicate without
+        training atoms.
+    precision, precision_matrix
+        With ``LearningOptions.curvature``: the Hessian of the negative log posterior at the
+        learned weights, its diagonal per formula (NaN where not learned) and, with
+        ``"full"``, the whole matrix (0 in the rows and columns of formulas not learned).
+    accumulator
+        With ``adagrad``: each formula's sum of squared gradients at the end (NaN where not
+        learned).
+    """
+
     mln: MLN
     method: str
     optimizer: str

@@ -18,15 +18,23 @@ __all__ = ["Objective", "Penalized"]
 
 
 class Objective(Protocol):
-    def value_and_gradient(self, w: NDArray[np.float64]) -> tuple[float, NDArray[np.float64]]: ...
+    """A function of the weight vector to maximise, with its first and second derivatives."""
 
-    def hessian_vector(
-        self, w: NDArray[np.float64], v: NDArray[np.float64]
-    ) -> NDArray[np.float64]: ...
+    def value_and_gradient(self, w: NDArray[np.float64]) -> tuple[float, NDArray[np.float64]]:
+        """The objective's value at ``w`` and its gradient with respect to ``w``."""
+        ...
 
-    def hessian_diagonal(self, w: NDArray[np.float64]) -> NDArray[np.float64]: ...
+    def hessian_vector(self, w: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The product of the Hessian at ``w`` with the vector ``v``."""
+        ...
 
-    def hessian_matrix(self, w: NDArray[np.float64]) -> NDArray[np.float64]: ...
+    def hessian_diagonal(self, w: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The diagonal of the Hessian at ``w``."""
+        ...
+
+    def hessian_matrix(self, w: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The dense Hessian matrix at ``w`` (weights x weights)."""
+        ...
 
 
 @dataclass(frozen=True, eq=False)
@@ -47,11 +55,14 @@ class Penalized:
     precision: NDArray[np.float64] | None = None  # free x free; replaces stdev when given
 
     def expand(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
+        """All weights: a copy of ``full`` with the free weights set to ``x``."""
         w: NDArray[np.float64] = self.full.copy()
         w[self.free] = x
         return w
 
     def value_and_gradient(self, x: NDArray[np.float64]) -> tuple[float, NDArray[np.float64]]:
+        """The objective plus the log prior at the free weights ``x``, and its gradient over the
+        free weights."""
         w = self.expand(x)
         value, gradient = self.objective.value_and_gradient(w)
         offset = x - self.mean[self.free]
@@ -63,6 +74,7 @@ class Penalized:
         return value - prior, gradient[self.free] - d
 
     def hessian_vector(self, x: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The penalized Hessian at ``x`` (free x free) times ``v``."""
         full_v = np.zeros_like(self.full)
         full_v[self.free] = v
         hv = self.objective.hessian_vector(self.expand(x), full_v)[self.free]
@@ -71,10 +83,12 @@ class Penalized:
         return hv - v / self.stdev[self.free] ** 2
 
     def hessian_diagonal(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The diagonal of the penalized Hessian at the free weights ``x``."""
         diagonal = self.objective.hessian_diagonal(self.expand(x))[self.free]
         return diagonal - self._prior_precision_diagonal()
 
     def hessian_matrix(self, x: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The dense penalized Hessian at the free weights ``x`` (free x free)."""
         full = self.objective.hessian_matrix(self.expand(x))
         prior = (
             np.diag(1.0 / self.stdev[self.free] ** 2) if self.precision is None else self.precision

@@ -51,6 +51,22 @@ __all__ = ["OPTIMIZERS", "OptimizerOptions", "OptimizerResult"]
 
 @dataclass(frozen=True, kw_only=True)
 class OptimizerOptions:
+    """Settings shared by the optimizers.
+
+    Attributes
+    ----------
+    max_iterations
+        The most iterations to run (for ``adagrad``: the number of steps taken).
+    gradient_tolerance
+        The stopping tolerance per weight, relative to its curvature (see the module).
+    learning_rate
+        The step size of ``perceptron`` and ``adagrad``.
+    accumulator
+        ``adagrad`` only: the sums of squared gradients to start from (None: zeros).
+    l1
+        ``adagrad`` only: the L1 penalty of its forward-backward steps.
+    """
+
     max_iterations: int = 1000
     gradient_tolerance: float = 1e-6  # per weight, relative to its curvature (see above)
     learning_rate: float = 0.01  # perceptron and adagrad only
@@ -62,6 +78,22 @@ class OptimizerOptions:
 
 @dataclass(frozen=True, eq=False)
 class OptimizerResult:
+    """What an optimizer returns.
+
+    Attributes
+    ----------
+    x
+        The free weights found.
+    trace
+        The objective after every iteration.
+    converged, iterations
+        Whether the stopping rule was met, and after how many iterations.
+    gradient_norm
+        The largest absolute gradient at ``x``.
+    accumulator
+        ``adagrad`` only: the sums of squared gradients at the end.
+    """
+
     x: NDArray[np.float64]
     trace: list[float] = field(default_factory=list)
     converged: bool = False

@@ -158,10 +158,12 @@ class LearningOptions:
 
     @property
     def resolved_optimizer(self) -> str:
+        """The optimizer to run: ``optimizer``, or the method's default when it is None."""
         return self.optimizer or str(DEFAULTS[self.method]["optimizer"])
 
     @property
     def resolved_prior_stdev(self) -> float | tuple[float, ...]:
+        """The prior's stdev: ``prior_stdev``, or the method's default when it is None."""
         if self.prior_stdev is None:
             return float(DEFAULTS[self.method]["prior_stdev"])
         return self.prior_stdev

@@ -299,6 +299,29 @@ class PseudoLikelihood:
         predicates: Sequence[str] | None = None,
         weighting: str = "predicate",
     ) -> PseudoLikelihood:
+        """The PLL of the training ``worlds`` under ``mln``'s formulas.
+
+        Parameters
+        ----------
+        mln
+            The formulas whose weights are learned.
+        worlds
+            The training worlds (databases under the closed-world assumption).
+        predicates
+            The predicates whose atoms are modelled (None: all of each world's signature).
+        weighting
+            ``"predicate"`` weights each atom by 1 / (its predicate's atom count), so every
+            predicate counts the same; ``"none"`` gives every atom weight 1.
+
+        Raises
+        ------
+        MlnclaError
+            For an unknown ``weighting``, or a formula with two atoms of one ``!`` block
+            predicate.
+        HardConstraintError
+            If a training world violates a hard formula, or one of its blocks does not have
+            exactly one true atom.
+        """
         if weighting not in WEIGHTINGS:
             raise MlnclaError(
                 f"unknown PLL weighting {weighting!r} (valid: {', '.join(WEIGHTINGS)})"
@@ -356,6 +379,7 @@ class PseudoLikelihood:
         return cls(delta, np.concatenate(weights), group_starts.astype(np.int64))
 
     def value_and_gradient(self, w: NDArray[np.float64]) -> tuple[float, NDArray[np.float64]]:
+        """The (weighted) pseudo-log-likelihood at ``w`` and its gradient."""
         if self.group_starts is not None:
             return grouped_value(self.delta, self.atom_weight, self.group_starts, w)
         z = self.delta @ w
@@ -364,6 +388,7 @@ class PseudoLikelihood:
         return value, -(self.delta.T @ (self.atom_weight * logistic(z)))
 
     def hessian_vector(self, w: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The Hessian of the pseudo-log-likelihood at ``w`` times ``v``."""
         if self.group_starts is not None:
             return grouped_hessian_vector(self.delta, self.atom_weight, self.group_starts, w, v)
         s = logistic(self.delta @ w)
@@ -371,6 +396,7 @@ class PseudoLikelihood:
         return -np.asarray(hv, dtype=np.float64)
 
     def hessian_matrix(self, w: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The dense Hessian of the pseudo-log-likelihood at ``w``."""
         if self.group_starts is not None:
             return grouped_hessian(self.delta, self.atom_weight, self.group_starts, w)[0]
         s = logistic(self.delta @ w)
@@ -378,6 +404,7 @@ class PseudoLikelihood:
         return -np.asarray((self.delta.T @ weighted).toarray(), dtype=np.float64)
 
     def hessian_diagonal(self, w: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The diagonal of the pseudo-log-likelihood's Hessian at ``w``."""
         if self.group_starts is not None:
             return grouped_hessian(self.delta, self.atom_weight, self.group_starts, w)[1]
         s = logistic(self.delta @ w)

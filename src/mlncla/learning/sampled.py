@@ -40,6 +40,24 @@ def sample_counts(
 
 @dataclass(eq=False)
 class SampledConditionalLikelihood:
+    """The conditional log-likelihood of a component too large to enumerate, its gradient and
+    Hessian estimated from MC-SAT samples (see the module); its value is NaN.
+
+    Attributes
+    ----------
+    local
+        The component's network, built with unit weights (factor weights are
+        multiplicities).
+    factor_formula
+        The formula of each factor.
+    observed_counts
+        The formula counts of the training world.
+    n_formulas
+        The number of formulas (the length of the weight vector).
+    samples, burn_in, seed
+        MC-SAT's settings; the seed advances by one per new weight vector.
+    """
+
     local: LocalNetwork  # built with unit weights: factor weights are multiplicities
     factor_formula: NDArray[np.int64]
     observed_counts: NDArray[np.float64]
@@ -95,6 +113,8 @@ class SampledConditionalLikelihood:
         return self._cache
 
     def value_and_gradient(self, w: NDArray[np.float64]) -> tuple[float, NDArray[np.float64]]:
+        """NaN (the likelihood is not available) and the estimated gradient: observed counts minus
+        the sample mean of the counts."""
         counts = self._counts(w)
         return float("nan"), self.observed_counts - counts.mean(axis=0)
 
@@ -104,14 +124,17 @@ class SampledConditionalLikelihood:
         return np.asarray(counts.std(axis=0, ddof=1) / np.sqrt(len(counts)), dtype=np.float64)
 
     def hessian_vector(self, w: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Minus the sample covariance of the counts at ``w``, times ``v``."""
         counts = self._counts(w)
         centred = counts - counts.mean(axis=0)
         return -np.asarray(centred.T @ (centred @ v), dtype=np.float64) / max(len(counts) - 1, 1)
 
     def hessian_matrix(self, w: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Minus the sample covariance matrix of the formula counts at ``w``."""
         counts = self._counts(w)
         return -np.atleast_2d(np.cov(counts, rowvar=False, ddof=1)).astype(np.float64)
 
     def hessian_diagonal(self, w: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Minus the sample variance of each formula's count at ``w``."""
         counts = self._counts(w)
         return -np.asarray(counts.var(axis=0, ddof=1), dtype=np.float64)

@@ -36,6 +36,7 @@ class WorldCounts:
 
     @property
     def n_components(self) -> int:
+        """The number of components whose worlds are enumerated."""
         return len(self.row_offset) - 1
 
     def rows_of(self, component: NDArray[np.int64], values: NDArray[np.int8]) -> NDArray[np.int64]:
