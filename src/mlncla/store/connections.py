@@ -140,6 +140,8 @@ class Connections:
         return connection
 
     def close(self) -> None:
+        """Close every thread's connection; a later :meth:`get` raises
+        :class:`KnowledgeBaseError`."""
         with self._lock:
             self._closed = True
             connections, self._all = self._all, []

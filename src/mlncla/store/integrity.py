@@ -51,6 +51,7 @@ class StepCheck:
 
     @property
     def sound(self) -> bool:
+        """True when no problem was found in the step."""
         return self.problem is None
 
 
@@ -65,13 +66,17 @@ class Verification:
 
     @property
     def sound(self) -> bool:
+        """True when the file has no problem, at least one step, and every step is sound."""
         return not self.problems and bool(self.steps) and all(s.sound for s in self.steps)
 
     @property
     def damaged_steps(self) -> list[int]:
+        """The numbers of the steps with a problem, in order."""
         return [s.number for s in self.steps if not s.sound]
 
     def to_json(self) -> dict[str, Any]:
+        """The report as a JSON-ready dict: ``path``, ``sound``, ``checksummed``, ``problems``, and
+        per step ``step``, ``kind``, ``stored`` and ``problem``."""
         return {
             "path": str(self.path),
             "sound": self.sound,

@@ -33,12 +33,17 @@ class StepReading:
 
     @property
     def config(self) -> LearnerConfig:
+        """The learning configuration stored at creation (provided by the knowledge base)."""
         raise NotImplementedError
 
     def knowledge(self, step: int | None = None) -> KnowledgeList:
+        """The Knowledge List after ``step`` (default: the last step; provided by the knowledge
+        base)."""
         raise NotImplementedError
 
     def snapshot(self, step: int | None = None) -> tuple[int, KnowledgeList]:
+        """``(number, knowledge)`` of one step (default: the last; provided by the
+        knowledge base)."""
         raise NotImplementedError
 
     def learner(self, step: int | None = None) -> CumulativeLearner:

@@ -57,6 +57,7 @@ _UNDECODABLE = (zlib.error, ValueError, KeyError, TypeError, IndexError, Attribu
 
 
 def pack(data: Any) -> bytes:
+    """``data`` as zlib-compressed JSON (UTF-8), the stored form of a report or snapshot."""
     return zlib.compress(json.dumps(data).encode("utf-8"), 6)
 
 

@@ -79,10 +79,12 @@ CHECKSUMMED_FROM = 5  # the first version whose rows carry checksums
 
 
 def read_meta(connection: sqlite3.Connection) -> dict[str, str]:
+    """The ``meta`` table as a dict of key to value."""
     return {str(k): v for k, v in connection.execute("SELECT key, value FROM meta").fetchall()}
 
 
 def write_meta_checksum(connection: sqlite3.Connection) -> None:
+    """Store the checksum of the ``meta`` table (:func:`meta_checksum`) in its ``checksum`` row."""
     checksum = meta_checksum(read_meta(connection).items())
     connection.execute("INSERT OR REPLACE INTO meta VALUES ('checksum', ?)", (checksum,))
 
@@ -135,6 +137,7 @@ def quick_check(connection: sqlite3.Connection, path: Path, table: str | None = 
 
 
 def tables(connection: sqlite3.Connection) -> set[str]:
+    """The names of the file's tables."""
     rows = connection.execute("SELECT name FROM sqlite_master WHERE type = 'table'")
     return {str(name) for (name,) in rows}
 

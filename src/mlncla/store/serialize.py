@@ -46,14 +46,19 @@ FORMAT = 1
 
 
 def domain_to_json(domain: Domain) -> dict[str, Any]:
+    """A domain as JSON: its name, whether it was declared, and its constants."""
     return {"name": domain.name, "declared": domain.declared, "constants": list(domain.constants)}
 
 
 def domain_from_json(data: dict[str, Any]) -> Domain:
+    """The domain written by :func:`domain_to_json`."""
     return Domain(data["name"], tuple(data["constants"]), bool(data["declared"]))
 
 
 def category_to_json(category: KnowledgeCategory) -> dict[str, Any]:
+    """A knowledge category as JSON: its index, domains, templates (formula text, weight, hard),
+    triplets as ``[text, binding, weight, count, precision?, accumulator?]`` and, if kept, its
+    precision matrix (row positions and base64 little-endian doubles)."""
     return {
         "index": category.index,
         "domains": sorted(category.domains),
@@ -104,6 +109,8 @@ def _matrix_from_json(data: dict[str, Any] | None, keys: list[Any]) -> Precision
 
 
 def knowledge_to_json(knowledge: KnowledgeList) -> dict[str, Any]:
+    """A Knowledge List as JSON: the format number, domains, predicate declarations, next category
+    index and categories (read back by :func:`knowledge_from_json`)."""
     sig = knowledge.signature
     return {
         "format": FORMAT,

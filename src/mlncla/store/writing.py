@@ -69,9 +69,12 @@ class StepWriting:
 
     @property
     def step(self) -> int:
+        """The number of the last step (provided by the knowledge base)."""
         raise NotImplementedError
 
     def knowledge(self, step: int | None = None) -> KnowledgeList:
+        """The Knowledge List after ``step`` (default: the last step; provided by the knowledge
+        base)."""
         raise NotImplementedError
 
     def _remember(self, number: int, knowledge: KnowledgeList) -> None:

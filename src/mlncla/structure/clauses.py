@@ -32,16 +32,22 @@ __all__ = ["Clause", "ClauseLiteral", "Const", "Slot", "Var", "expansions"]
 
 @dataclass(frozen=True, slots=True)
 class Var:
+    """A clause's variable, numbered by ``index`` (within its clause)."""
+
     index: int
 
 
 @dataclass(frozen=True, slots=True)
 class Const:
+    """A constant in a clause, by name."""
+
     name: str
 
 
 @dataclass(frozen=True, slots=True)
 class Slot:
+    """A ``+`` variable of a clause, numbered by ``index``: expanded to one clause per constant."""
+
     index: int
 
 
@@ -63,14 +69,18 @@ def _term_key(term: ClauseTerm) -> tuple[str, int | str]:
 
 @dataclass(frozen=True, slots=True)
 class ClauseLiteral:
+    """An atom over clause terms, ``positive`` or negated."""
+
     positive: bool
     predicate: str
     args: tuple[ClauseTerm, ...]
 
     def negated(self) -> ClauseLiteral:
+        """The same atom with the opposite sign."""
         return ClauseLiteral(not self.positive, self.predicate, self.args)
 
     def atom_key(self) -> tuple[str, tuple[tuple[str, int | str], ...]]:
+        """A hashable key of the literal's atom (predicate and terms), sign left out."""
         return (self.predicate, tuple(_term_key(t) for t in self.args))
 
     def _shape(self) -> tuple[str, bool, tuple[tuple[str, ...], ...]]:
@@ -108,11 +118,13 @@ class Clause:
 
     # -- terms ---------------------------------------------------------------------------
     def variables(self) -> tuple[int, ...]:
+        """The indices of the clause's variables, in order of first appearance."""
         return tuple(
             dict.fromkeys(t.index for lit in self.literals for t in lit.args if isinstance(t, Var))
         )
 
     def slots(self) -> tuple[int, ...]:
+        """The indices of the clause's ``+`` slots, in order of first appearance."""
         return tuple(
             dict.fromkeys(t.index for lit in self.literals for t in lit.args if isinstance(t, Slot))
         )
@@ -271,6 +283,7 @@ class Clause:
         return formula, variable_domains
 
     def format(self, signature: Signature) -> str:
+        """The clause as formula text (as :meth:`to_formula` writes it)."""
         return format_formula(self.to_formula(signature)[0])
 
     @staticmethod

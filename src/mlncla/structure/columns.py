@@ -35,6 +35,7 @@ class RowLayout:
 
     @property
     def size(self) -> int:
+        """The number of Delta rows (modelled atoms over all worlds)."""
         return len(self.atom_weight)
 
 
@@ -89,6 +90,7 @@ class ColumnCache:
         return len(self._clauses)
 
     def clause(self, column: int) -> Clause:
+        """The clause whose Delta column is ``column``."""
         return self._clauses[column]
 
     def column(self, column: int) -> tuple[NDArray[np.int64], NDArray[np.float64]]:

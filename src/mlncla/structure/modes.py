@@ -41,6 +41,7 @@ class Mode:
     span: SourceSpan | None = None
 
     def format(self) -> str:
+        """The mode as a line of a mode file, ``mode Name(m1, ..., mn)``."""
         return f"mode {self.predicate}({', '.join(self.markers)})"
 
 

@@ -108,6 +108,7 @@ class PllState:
 
     @property
     def n_formulas(self) -> int:
+        """The number of formulas (columns of Delta)."""
         return int(self.delta.shape[1])
 
     def fit(self, options: OptimizerOptions = TIGHT) -> PllState:

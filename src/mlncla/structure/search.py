@@ -40,6 +40,10 @@ log = logging.getLogger(__name__)
 
 @dataclass(frozen=True, slots=True)
 class ScoredClause:
+    """A candidate clause scored by local re-learning: its column in the :class:`ColumnCache`, its
+    gain in pseudo-log-likelihood net of the length penalty, and the re-learned weights that give
+    that gain."""
+
     column: int  # in the ColumnCache
     clause: Clause
     gain: float  # net of the length penalty
@@ -47,6 +51,7 @@ class ScoredClause:
 
     @property
     def weight(self) -> float:
+        """The weight the clause gets when added."""
         return self.change.weight
 
 
@@ -87,6 +92,8 @@ class BeamSearch:
 
     # -- candidates ----------------------------------------------------------------------
     def refine(self, clause: Clause) -> list[Clause]:
+        """Every clause one refinement operator away from ``clause`` (canonical, deduplicated;
+        computed once per clause)."""
         known = self._refined.get(clause)
         if known is None:
             known = refinements(clause, self.language)
