@@ -38,6 +38,11 @@ class Answers:
         *,
         deterministic: bool,
     ) -> QueryResponse:
+        """The answer to the question ``key``: from the cache (marked ``cached``), from the same
+        question being computed by another request, or by ``compute``.
+
+        Only ``deterministic`` questions are cached or shared, and an answer is kept only if it is
+        exact or was sampled with a given seed (the key's last entry)."""
         hit = self._hit(key)
         if hit is not None:
             return hit

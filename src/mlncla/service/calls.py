@@ -63,6 +63,8 @@ class Call:
 
     @property
     def deadline(self) -> float:
+        """The monotonic time (``time.monotonic``) by which the call must end: its start plus its
+        time limit."""
         return self.started + self.limit
 
     async def decode(self, model: type[Model]) -> Model:

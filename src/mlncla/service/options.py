@@ -128,6 +128,8 @@ class ServiceOptions:
 
     @property
     def worker_count(self) -> int:
+        """The number of worker processes: ``workers``, or the cores this process may use when it is
+        None."""
         return default_workers() if self.workers is None else self.workers
 
     def grounding(self) -> GroundingOptions:

@@ -99,6 +99,10 @@ class QueryRequest(_Request):
 
 
 class ExplanationTerm(BaseModel):
+    """One ground formula that pulls the explained atom's log-odds: its text (``+`` constants filled
+    in), its weight (formula weight times multiplicity), its contribution to the log-odds (> 0
+    supports the atom, < 0 opposes it) and whether it is hard."""
+
     text: str
     weight: float
     contribution: float
@@ -106,6 +110,10 @@ class ExplanationTerm(BaseModel):
 
 
 class ExplanationBody(BaseModel):
+    """Why an atom got its probability: the probability and log-odds, whether they are exact, the
+    ground formulas that pull it up or down (``terms``), and the same account as plain text
+    (``text``, as the CLI prints it)."""
+
     atom: str
     probability: float
     log_odds: float
@@ -132,6 +140,9 @@ class Convergence(BaseModel):
 
 
 class QueryResponse(BaseModel):
+    """The answer of ``POST /query``: the marginal probability of every query atom, the explanations
+    asked for, and how the marginals were computed."""
+
     step: int = Field(description="the knowledge base step that answered")
     method: str
     exact: bool = Field(description="every marginal was computed exactly")
@@ -201,16 +212,25 @@ class StepResponse(BaseModel):
 
 
 class UndoRequest(_Request):
+    """Restore the knowledge base to its state after step ``to``; the restoration is stored as a new
+    step."""
+
     to: Step = Field(description="restore the state after this step")
     base: Step | None = Field(None, description="fail with 409 unless this is the last step")
 
 
 class UndoResponse(BaseModel):
+    """The answer of ``POST /undo``: the new step's number and the step it restored."""
+
     step: int
     to: int
 
 
 class StepEntry(BaseModel):
+    """One stored step: its number, creation time (ISO 8601, UTC), kind (``init``,
+    ``learn`` or ``undo``), the step it was computed on, the SHA-256 of its inputs by name,
+    and its report (summarised unless ``report=full``)."""
+
     number: int
     created: str
     kind: str
@@ -220,11 +240,16 @@ class StepEntry(BaseModel):
 
 
 class HistoryPage(BaseModel):
+    """The answer of ``GET /history``: the last step's number and one page of steps."""
+
     last: int
     steps: list[StepEntry]
 
 
 class CategoryInfo(BaseModel):
+    """One knowledge category: its index, the domains its formulas range over, its formula templates
+    (hard ones end with ``.``) and how many triplets it holds."""
+
     index: int
     domains: list[str]
     templates: list[str]
@@ -232,6 +257,9 @@ class CategoryInfo(BaseModel):
 
 
 class KnowledgeSummary(BaseModel):
+    """The answer of ``GET /knowledge``: the step described, the updating strategy, the predicate
+    declarations, every domain's constants, and the knowledge categories."""
+
     step: int
     strategy: str
     predicates: list[str]
@@ -240,12 +268,17 @@ class KnowledgeSummary(BaseModel):
 
 
 class TripletBody(BaseModel):
+    """One formula of a category with its weight w and evidence count z."""
+
     formula: str
     weight: float
     count: float
 
 
 class TripletPage(BaseModel):
+    """The answer of ``GET /knowledge/categories/{index}/triplets``: one page of the category's
+    triplets, starting at ``offset``, out of ``total``."""
+
     step: int
     category: int
     total: int
@@ -254,6 +287,9 @@ class TripletPage(BaseModel):
 
 
 class Health(BaseModel):
+    """The answer of ``GET /health``: the server is up, its version, the knowledge base file it
+    serves and that file's last step."""
+
     status: Literal["ok"]
     version: str
     knowledge_base: str
@@ -261,6 +297,10 @@ class Health(BaseModel):
 
 
 class ErrorBody(BaseModel):
+    """The body of every error answer (4xx and 5xx): the error class, the message, the hint on how
+    to fix it, and the position in the request's text (file, line, column, excerpt) when the
+    error is in a sent file."""
+
     error: str = Field(description="the error class, e.g. UndeclaredPredicateError")
     message: str
     hint: str | None

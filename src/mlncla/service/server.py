@@ -54,6 +54,7 @@ class TLS:
             ) from None
 
     def config(self) -> dict[str, Any]:
+        """The pair as uvicorn's ``ssl_certfile`` and ``ssl_keyfile`` settings."""
         return {
             "ssl_certfile": str(self.certfile),
             "ssl_keyfile": self.keyfile and str(self.keyfile),

@@ -48,6 +48,9 @@ class DecodeTask:
 
 @dataclass(frozen=True)
 class QueryTask:
+    """A query to answer from step ``step`` of the knowledge base, within the grounding budget
+    ``grounding``."""
+
     step: int
     request: QueryRequest
     grounding: GroundingOptions
@@ -55,6 +58,8 @@ class QueryTask:
 
 @dataclass(frozen=True)
 class LearnTask:
+    """A learning step to compute and store."""
+
     request: LearnRequest
 
 

@@ -129,10 +129,13 @@ class Dashboard:
 
     # -- pages ---------------------------------------------------------------------------
     async def summary(self, http: Request) -> HTMLResponse:
+        """``GET /``: the knowledge base's summary page (its last step)."""
         summary = await self._read(http, views.knowledge_summary)
         return self._page("summary.html", "/", "Knowledge base", s=summary)
 
     async def timeline(self, http: Request) -> HTMLResponse:
+        """``GET /dashboard/timeline``: every step, oldest first, with what it brought and changed
+        and the undo steps that took it back."""
         entries = await self._read(http, views.timeline)
         return self._page("timeline.html", "/dashboard/timeline", "Timeline", entries=entries)
 
@@ -146,6 +149,9 @@ class Dashboard:
         offset: int = Query(0, ge=0, le=MAX_INTEGER),
         step: int | None = Query(None, ge=0, le=MAX_INTEGER),
     ) -> HTMLResponse:
+        """``GET /dashboard/formulas``: one page of a step's formulas with their weights and
+        evidence counts, filtered by ``text`` and ``category`` and sorted by ``sort`` (``order``:
+        ``asc`` or ``desc``), starting at row ``offset``."""
         # An empty <select> value is "all categories", so the category comes as text.
         chosen = int(category) if category.strip().isdigit() else None
         q = _FormulaQuery(step, text, chosen, sort, order, offset)
@@ -189,6 +195,8 @@ class Dashboard:
         formula: Annotated[list[str] | None, Query(max_length=_MAX_SERIES)] = None,
         formulas: str = Query("", max_length=20_000),
     ) -> HTMLResponse:
+        """``GET /dashboard/trajectory``: the weights of the chosen formulas (``formula`` parameters
+        and the lines of ``formulas``) over the steps, as an SVG plot with the undo steps marked."""
         typed = [line.strip() for line in formulas.splitlines() if line.strip()]
         chosen = [*(formula or ()), *typed]
         chosen = list(dict.fromkeys(chosen))
@@ -209,10 +217,14 @@ class Dashboard:
         )
 
     async def query_form(self, _: Request) -> HTMLResponse:
+        """``GET /dashboard/query``: the empty query form."""
         form = {"evidence": "", "query": "", "method": "auto", "explain": ""}
         return self._query_page(form)
 
     async def query_answer(self, http: Request) -> HTMLResponse:
+        """``POST /dashboard/query``: the form's query answered on the last step: the marginals as
+        bars, and the explanation of the atom asked for; an invalid form or a failed query is
+        shown on the form with its message."""
         fields = await _form(http)
         form = {
             "evidence": fields.get("evidence", ""),
@@ -270,11 +282,15 @@ class Dashboard:
 
     # -- login ---------------------------------------------------------------------------
     async def login_form(self, _: Request) -> Response:
+        """``GET /dashboard/login``: the token form (a redirect to ``/`` when the service has no
+        token)."""
         if self.options.token is None:
             return RedirectResponse("/", status_code=303)
         return self._page("login.html", PAGES.login, "Log in", error=None)
 
     async def login(self, http: Request) -> Response:
+        """``POST /dashboard/login``: a correct token is set as a cookie and redirects to ``/``; a
+        wrong one shows the form again with status 401."""
         token = self.options.token
         if token is None:
             return RedirectResponse("/", status_code=303)

@@ -284,6 +284,9 @@ def naive_trajectories(kb: KnowledgeBase, formulas: Sequence[str]) -> Trajectori
 
 @dataclass(frozen=True)
 class FormulaPage:
+    """One page of the formulas table: the step shown, how many formulas it has, how many pass the
+    filter, the rows of the page, and the step's category indices."""
+
     step: int
     total: int  # formulas of the step
     matching: int  # formulas that pass the filter
