@@ -18,6 +18,8 @@ __all__ = ["register", "summarise"]
 
 
 def register(commands: Any) -> None:
+    """Add ``mlncla check`` to ``commands`` (argparse's sub-parsers), its handler as the ``run``
+    default."""
     parser = commands.add_parser(
         "check",
         help=HELP["check"],

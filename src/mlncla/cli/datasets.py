@@ -14,6 +14,8 @@ __all__ = ["register"]
 
 
 def register(commands: Any) -> None:
+    """Add ``mlncla datasets`` to ``commands`` (argparse's sub-parsers), its handler as the ``run``
+    default."""
     parser = commands.add_parser(
         "datasets",
         help=HELP["datasets"],

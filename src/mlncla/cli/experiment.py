@@ -35,6 +35,8 @@ __all__ = ["register", "table"]
 
 
 def register(commands: Any) -> None:
+    """Add ``mlncla experiment`` (a subcommand per experiment and per study, and ``plot``) to
+    ``commands`` (argparse's sub-parsers), each subcommand's handler as its ``run`` default."""
     parser = commands.add_parser(
         "experiment",
         help=HELP["experiment"],

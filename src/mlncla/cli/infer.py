@@ -38,6 +38,8 @@ __all__ = ["register"]
 
 
 def register(commands: Any) -> None:
+    """Add ``mlncla infer`` to ``commands`` (argparse's sub-parsers), its handler as the ``run``
+    default."""
     parser = commands.add_parser(
         "infer",
         help=HELP["infer"],

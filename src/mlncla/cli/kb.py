@@ -37,6 +37,9 @@ def _threshold(text: str) -> float | None:
 
 
 def register(commands: Any) -> None:
+    """Add ``mlncla kb`` and its subcommands (``init``, ``learn``, ``query``, ``show``,
+    ``history``, ``undo``, ``export``, ``verify``) to ``commands`` (argparse's sub-parsers),
+    each subcommand's handler as its ``run`` default."""
     kb = commands.add_parser(
         "kb",
         help=HELP["kb"],

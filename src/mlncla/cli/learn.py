@@ -31,6 +31,8 @@ __all__ = ["register"]
 
 
 def register(commands: Any) -> None:
+    """Add ``mlncla learn`` to ``commands`` (argparse's sub-parsers), its handler as the ``run``
+    default."""
     parser = commands.add_parser(
         "learn",
         help=HELP["learn"],

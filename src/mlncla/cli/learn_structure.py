@@ -18,6 +18,8 @@ __all__ = ["register"]
 
 
 def register(commands: Any) -> None:
+    """Add ``mlncla learn-structure`` to ``commands`` (argparse's sub-parsers), its handler as the
+    ``run`` default."""
     parser = commands.add_parser(
         "learn-structure",
         help=HELP["learn-structure"],

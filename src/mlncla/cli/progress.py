@@ -14,6 +14,9 @@ __all__ = ["Progress", "progress_bar"]
 
 
 class Progress(Protocol):
+    """A progress callback: ``done`` of ``total`` units (None: unknown), with an optional
+    ``note`` shown after the bar."""
+
     def __call__(self, done: int, total: int | None, note: str = "") -> None: ...
 
 

@@ -29,6 +29,8 @@ _METRICS: dict[str, Callable[[NDArray[np.bool_], NDArray[np.float64]], float]] =
 
 
 def register(commands: Any) -> None:
+    """Add ``mlncla score`` to ``commands`` (argparse's sub-parsers), its handler as the ``run``
+    default."""
     parser = commands.add_parser(
         "score",
         help=HELP["score"],

@@ -20,6 +20,8 @@ __all__ = ["register"]
 
 
 def register(commands: Any) -> None:
+    """Add ``mlncla serve`` to ``commands`` (argparse's sub-parsers), its handler as the ``run``
+    default."""
     # The defaults are ServiceOptions' own: reading them needs the service extra.
     require("fastapi", "uvicorn", "pydantic", extra="serve", command="mlncla serve")
     from mlncla.service import ServiceOptions

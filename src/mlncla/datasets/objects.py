@@ -33,6 +33,26 @@ def _by_object(database: Database) -> dict[str, Database]:
 
 @dataclass(frozen=True, eq=False)
 class ObjectDataset:
+    """A dataset of objects, as :func:`load_object_dataset` reads it.
+
+    Attributes
+    ----------
+    name
+        The dataset's name (default: its folder's).
+    folder
+        The folder it was loaded from.
+    mln
+        The model.
+    query
+        The predicate to predict.
+    train
+        The training atoms, one database per training object, in file order.
+    test
+        The test evidence (all objects in one database).
+    truth
+        The true query atoms of the test objects.
+    """
+
     name: str
     folder: Path
     mln: MLN
@@ -43,10 +63,12 @@ class ObjectDataset:
 
     @property
     def train_objects(self) -> tuple[str, ...]:
+        """The training objects' names, in file order."""
         return tuple(self.train)
 
     @property
     def test_objects(self) -> tuple[str, ...]:
+        """The test objects' names, in order of first appearance in the test evidence."""
         return tuple(dict.fromkeys(lit.args[0] for lit in self.test.literals))
 
     def training(self, objects: Iterable[str], predicates: Iterable[str] | None = None) -> Database:
@@ -61,6 +83,7 @@ class ObjectDataset:
         return Database(tuple(literals))
 
     def test_evidence(self, predicates: Iterable[str] | None = None) -> Database:
+        """The test evidence, optionally only the atoms of ``predicates``."""
         keep = None if predicates is None else set(predicates)
         return Database(
             tuple(lit for lit in self.test.literals if keep is None or lit.predicate in keep)

@@ -29,6 +29,11 @@ RANDOM = "random"
 
 @dataclass(frozen=True, kw_only=True)
 class BatchSizesConfig(LearnerSettings):
+    """The ``batch-sizes`` study's settings (see the module): ``runs`` orders of the training
+    objects; the step ``sizes`` compared (``"random"``: a size drawn per step, uniformly from
+    ``random_range``); learners scored whenever the objects seen pass a multiple of
+    ``checkpoint``."""
+
     runs: int = 5
     sizes: tuple[int | str, ...] = (1, 2, 5, 10, RANDOM)
     random_range: tuple[int, int] = (1, 10)  # sizes drawn uniformly from this range
@@ -75,6 +80,8 @@ def _checkpoints(before: int, seen: int, every: int, total: int) -> list[int]:
 
 
 def batch_sizes_run(config: BatchSizesConfig, run: int) -> dict[str, Any]:
+    """One run: a shuffled order of the training objects, every step size and learner on it;
+    ``rows`` holds one test AUC per (size, learner, checkpoint)."""
     data = dataset(config.affordances)
     rng = np.random.default_rng([config.seed, run])
     order = [str(o) for o in rng.permutation(np.array(data.train_objects, dtype=object))]

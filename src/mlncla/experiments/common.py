@@ -157,6 +157,7 @@ def learner_configs(config: Any, query: str) -> list[tuple[str, LearnerConfig]]:
 
 
 def timed(function: Callable[[], T]) -> tuple[T, float]:
+    """``function()``'s value and the wall-clock seconds it took."""
     start = time.perf_counter()
     value = function()
     return value, time.perf_counter() - start

@@ -46,6 +46,11 @@ STRATEGIES = ("naive", "conservative", "balanced", "bayes", "laplace", "online")
 
 @dataclass(frozen=True, kw_only=True)
 class ConstantsConfig(LearnerSettings):
+    """The constants experiment's settings (see the module): ``runs`` orders of the training objects
+    fed in steps of ``batch_size``; the first ``seen_baseline_runs`` runs also retrain batch
+    learners on the objects seen at each step; ``pairs``: the (object, affordance) pairs whose
+    marginals are recorded."""
+
     runs: int = 20
     batch_size: int = 5
     strategies: tuple[str, ...] = STRATEGIES

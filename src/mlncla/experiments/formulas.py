@@ -52,6 +52,10 @@ STEP_DATA = ("known", "new")
 
 @dataclass(frozen=True, kw_only=True)
 class FormulasConfig(LearnerSettings):
+    """The formulas experiment's settings (see the module): ``runs`` orders of the five templates;
+    ``baselines``: also train the per-step batch learners; ``step_data``: what each step's
+    database holds (``"known"`` or ``"new"``)."""
+
     runs: int = 5
     strategies: tuple[str, ...] = ("naive", "conservative", "balanced", "bayes")
     baselines: bool = True
@@ -96,6 +100,8 @@ def _retraining(
 
 
 def formulas_run(config: FormulasConfig, run: int) -> dict[str, Any]:
+    """One run: a shuffled order of the five templates, every learner on it; ``rows`` holds each
+    step's test AUC, learning time and what the step retrained."""
     data = dataset(config.affordances)
     templates = data.mln.templates
     rng = np.random.default_rng([config.seed, run])

@@ -37,6 +37,11 @@ PREDICATES = ("HasVisualAttribute", "IsA", "HasAffordance")
 
 @dataclass(frozen=True, kw_only=True)
 class NoiseConfig(LearnerSettings):
+    """The ``noise`` study's settings (see the module): ``runs`` draws of the noise and the object
+    order; the flip probabilities ``levels``; the ``settings`` (``"test"``, ``"all"``) and
+    ``predicates`` flipped; cumulative learners fed in steps of ``batch_size``; ``baselines``:
+    also train the batch learners."""
+
     runs: int = 5
     levels: tuple[float, ...] = (0.0, 0.1, 0.2)
     settings: tuple[str, ...] = SETTINGS
@@ -154,6 +159,8 @@ def _scores(
 
 
 def noise_run(config: NoiseConfig, run: int) -> dict[str, Any]:
+    """One run: an order of the training objects and, per noise level, setting and predicate, the
+    noisy data; ``rows`` holds every learner's test AUC on each."""
     clean = dataset(config.affordances)
     rng = np.random.default_rng([config.seed, run])
     order = [str(o) for o in rng.permutation(np.array(clean.train_objects, dtype=object))]

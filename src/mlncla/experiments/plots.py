@@ -202,6 +202,19 @@ def plot_marginals(results: dict[str, Any], folder: Path) -> list[Path]:
 
 
 def plot_results(results: dict[str, Any], folder: Path) -> list[Path]:
+    """Draw the figures of saved experiment ``results`` (as :func:`load_results` reads them) into
+    ``folder``, each as PNG and SVG.
+
+    Returns
+    -------
+    list of Path
+        The files written.
+
+    Raises
+    ------
+    ValueError
+        If ``results["experiment"]`` names no known experiment.
+    """
     experiment = results["experiment"]
     if experiment == "constants":
         return plot_constants(results, folder) + (

@@ -50,6 +50,14 @@ def write_results(folder: Path, results: dict[str, Any]) -> list[Path]:
 
 
 def load_results(folder: Path) -> dict[str, Any]:
+    """The saved results of an experiment: ``folder/results.json``, or ``folder`` itself when it is
+    a file.
+
+    Raises
+    ------
+    InputFileError
+        If there is no such file.
+    """
     path = folder / "results.json" if folder.is_dir() else folder
     try:
         data: dict[str, Any] = json.loads(path.read_text())

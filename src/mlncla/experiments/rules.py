@@ -44,6 +44,12 @@ RULES_STRATEGIES = ("naive", "balanced", "laplace")
 
 @dataclass(frozen=True, kw_only=True)
 class RulesConfig(LearnerSettings):
+    """The rules experiment's settings (see the module): ``runs`` orders of the training objects fed
+    in steps of ``batch_size``; OSL's clauses have at most ``max_literals`` literals; ``objects``
+    > 0 streams only that many objects of each order; the first ``batch_structure_runs`` runs
+    also re-run batch structure learning; ``templates``: also run the hand-written templates,
+    their all-known step's search bounded by ``structure_max_scored`` candidates."""
+
     runs: int = 3
     batch_size: int = 5
     strategies: tuple[str, ...] = RULES_STRATEGIES

@@ -160,6 +160,10 @@ def _stream(
 
 
 def scale_run(config: ScaleConfig, run: int) -> dict[str, Any]:
+    """One run: synthetic objects streamed in steps of ``step_objects``; ``rows`` holds, per learner
+    and size of ``sizes``, the steps' median, mean and maximum wall time, their median CPU time,
+    the traced step's peak memory (MiB) and the test AUC (and the same for batch retraining, with
+    ``batch``)."""
     data = dataset(config.affordances)
     step_objects = config.step_objects
     objects = resample_objects(

@@ -214,6 +214,8 @@ def plot_missing(results: dict[str, Any], folder: Path) -> list[Path]:
 
 
 def plot_study(results: dict[str, Any], folder: Path) -> list[Path]:
+    """Draw the figures of a study's saved ``results`` (``batch-sizes``, ``noise``, ``scale`` or
+    ``missing``) into ``folder``, as PNG and SVG; returns the files written."""
     plots = {
         "batch-sizes": plot_batch_sizes,
         "noise": plot_noise,
