@@ -98,7 +98,7 @@ class PrecisionMatrix:
 @dataclass(frozen=True, eq=False)
 class KnowledgeCategory:
     """One category of the Knowledge List: the formula templates over a set of domains, and the
-    stored triplet of each of their groundings.
+    stored triplet of each of their formulas (one per binding of the ``+`` variables).
 
     Attributes
     ----------

@@ -306,7 +306,7 @@ class PseudoLikelihood:
         mln
             The formulas whose weights are learned.
         worlds
-            The training worlds (databases under the closed-world assumption).
+            The fully observed training worlds.
         predicates
             The predicates whose atoms are modelled (None: all of each world's signature).
         weighting

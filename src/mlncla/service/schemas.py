@@ -297,9 +297,9 @@ class Health(BaseModel):
 
 
 class ErrorBody(BaseModel):
-    """The body of every error answer (4xx and 5xx): the error class, the message, the hint on how
-    to fix it, and the position in the request's text (file, line, column, excerpt) when the
-    error is in a sent file."""
+    """The body of every error answer of the API (4xx and 5xx): the error class, the message,
+    the hint on how to fix it, and the position in the request's text (file, line, column,
+    excerpt) when the error is in a sent file."""
 
     error: str = Field(description="the error class, e.g. UndeclaredPredicateError")
     message: str

@@ -283,7 +283,7 @@ class Clause:
         return formula, variable_domains
 
     def format(self, signature: Signature) -> str:
-        """The clause as formula text (as :meth:`to_formula` writes it)."""
+        """The clause as formula text: the formula of :meth:`to_formula`, printed."""
         return format_formula(self.to_formula(signature)[0])
 
     @staticmethod
