@@ -210,7 +210,9 @@ def main() -> None:
         )  # fmt: skip
         subprocess.run([*MLNCLA, "kb", "learn", "--db", train, kb], check=True, capture_output=True)
         query = ["kb", "query", kb, "-e", test, "-q", "HasAffordance", "-o", str(folder / "k")]
-        rows.append(_command("kb query, after one learning step", query, repeat, None, paired))
+        # not paired: the knowledge base is written by this version, whose schema an older
+        # version may not read
+        rows.append(_command("kb query, after one learning step", query, repeat))
     if options.only is None or options.only in "read smokers":
         rows.extend(_reading(repeat, baseline))
     rows = [row for row in rows if row is not None]
