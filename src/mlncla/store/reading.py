@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import threading
+from abc import ABC, abstractmethod
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -25,26 +26,29 @@ __all__ = ["StepReading"]
 _CACHED_LEARNERS = 2  # steps whose learner (and its query MLN) queries reuse
 
 
-class StepReading:
+class StepReading(ABC):
     """How :class:`~mlncla.store.KnowledgeBase` answers from one of its steps."""
 
     _lock: threading.Lock
     _learners: dict[int, CumulativeLearner]
 
     @property
+    @abstractmethod
     def config(self) -> LearnerConfig:
         """The learning configuration stored at creation (provided by the knowledge base)."""
-        raise NotImplementedError
+        ...
 
+    @abstractmethod
     def knowledge(self, step: int | None = None) -> KnowledgeList:
         """The Knowledge List after ``step`` (default: the last step; provided by the knowledge
         base)."""
-        raise NotImplementedError
+        ...
 
+    @abstractmethod
     def snapshot(self, step: int | None = None) -> tuple[int, KnowledgeList]:
         """``(number, knowledge)`` of one step (default: the last; provided by the
         knowledge base)."""
-        raise NotImplementedError
+        ...
 
     def learner(self, step: int | None = None) -> CumulativeLearner:
         """A :class:`CumulativeLearner` over the knowledge after ``step`` (default: the

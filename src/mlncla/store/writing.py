@@ -12,6 +12,7 @@ import json
 import logging
 import sqlite3
 import time
+from abc import ABC, abstractmethod
 from collections.abc import Callable, Iterator
 from datetime import datetime, timezone
 from pathlib import Path
@@ -59,7 +60,7 @@ def last_step(connection: sqlite3.Connection) -> int:
     return int(number)
 
 
-class StepWriting:
+class StepWriting(ABC):
     """How :class:`~mlncla.store.KnowledgeBase` appends steps (a base class of it)."""
 
     path: Path
@@ -68,17 +69,19 @@ class StepWriting:
     _connections: Connections
 
     @property
+    @abstractmethod
     def step(self) -> int:
         """The number of the last step (provided by the knowledge base)."""
-        raise NotImplementedError
+        ...
 
+    @abstractmethod
     def knowledge(self, step: int | None = None) -> KnowledgeList:
         """The Knowledge List after ``step`` (default: the last step; provided by the knowledge
         base)."""
-        raise NotImplementedError
+        ...
 
-    def _remember(self, number: int, knowledge: KnowledgeList) -> None:
-        raise NotImplementedError
+    @abstractmethod
+    def _remember(self, number: int, knowledge: KnowledgeList) -> None: ...
 
     def _append(
         self,
