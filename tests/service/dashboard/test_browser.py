@@ -27,6 +27,10 @@ _INSTALL = (
     "chromium and chromium-driver), or 'apt-get install chromium chromium-driver'"
 )
 
+# A renderer starved of CPU by a parallel test run can miss chromedriver's deadlines: the
+# browser tests run with the load-sensitive ones, alone.
+pytestmark = pytest.mark.timing
+
 EVIDENCE = "IsA(Cup, Container)\nHasSize(Cup, D1)\nHasWeight(Cup, W1)"
 ATOM = "HasAffordance(Cup,Grasp)"
 
