@@ -15,6 +15,7 @@ from itertools import product
 from typing import TypeAlias
 
 from mlncla.errors import FormulaSizeError
+from mlncla.logic.analysis import children
 from mlncla.logic.formula import (
     And,
     Atom,
@@ -201,18 +202,15 @@ def expand_quantifiers(
     return visit(formula)
 
 
-def _atom_count(node: Formula) -> int:
-    match node:
-        case Atom() | Equals():
-            return 1
-    count = 0
-
-    def visit(child: Formula) -> Formula:
-        nonlocal count
-        count += _atom_count(child)
-        return child
-
-    map_children(node, visit)
+def _atom_count(formula: Formula) -> int:
+    """Atoms and equalities of ``formula`` (counted without building anything)."""
+    count, stack = 0, [formula]
+    while stack:
+        node = stack.pop()
+        if isinstance(node, Atom | Equals):
+            count += 1
+        else:
+            stack.extend(children(node))
     return count
 
 
