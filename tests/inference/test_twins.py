@@ -125,6 +125,14 @@ def test_gibbs_kernel_equals_pure_python_twin(seed: int) -> None:
     static, dynamic, x, rng_state = _start(local, seed)
     states = np.zeros((30, local.n_variables), dtype=np.int8)
     log_odds = np.zeros((30, local.n_variables))
+    # both ways of evaluating a flip: read off the counts (a variable's occurrences in
+    # distinct factors) and flip-and-undo (two of them in one factor: Smokes in <=>)
+    factor_of = static.clause_factor[static.literal_clause[static.occurrence_literal]]
+    owner = np.repeat(np.arange(local.n_variables), np.diff(static.occurrence_ptr))
+    shared = np.zeros(local.n_variables, dtype=bool)
+    shared[owner[1:][(owner[1:] == owner[:-1]) & (factor_of[1:] == factor_of[:-1])]] = True
+    outside_blocks = static.variable_block < 0
+    assert shared[outside_blocks].any() and not shared[outside_blocks].all()
     gibbs_sweeps(static, dynamic, states, log_odds)
     twin_states, twin_log_odds = gibbs_twin(local, x, rng_state, iterations=30)
     np.testing.assert_array_equal(states, twin_states)

@@ -56,35 +56,79 @@ def _resample_block(b, S, D, out):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
+def _flip_effect(v, S, D):  # type: ignore[no-untyped-def]
+    """(change of the number of false hard factors, change of the soft score) if ``v``
+    were flipped, read off the counts without changing them; (0, nan) when two of its
+    occurrences share a factor (their effects do not add up: flip it to know)."""
+    x, ntrue, nsat = D.world, D.true_literals, D.satisfied_clauses
+    fcp, lpos, lcl, cfac = (
+        S.factor_clause_ptr,
+        S.literal_positive,
+        S.literal_clause,
+        S.clause_factor,
+    )
+    hard, weight, occurrence = S.factor_hard, S.factor_weight, S.occurrence_literal
+    soft_delta = 0.0
+    hard_delta = 0
+    previous = -1
+    for k in range(S.occurrence_ptr[v], S.occurrence_ptr[v + 1]):
+        lit = occurrence[k]
+        c = lcl[lit]
+        f = cfac[c]
+        if f == previous:  # occurrences are in literal order, so a factor's are adjacent
+            return 0, np.nan
+        previous = f
+        satisfied = nsat[f]
+        if (x[v] == 1) == (lpos[lit] == 1):
+            if ntrue[c] == 1:
+                satisfied -= 1
+        elif ntrue[c] == 0:
+            satisfied += 1
+        n_clauses = fcp[f + 1] - fcp[f]
+        before, after = nsat[f] == n_clauses, satisfied == n_clauses
+        if before != after:
+            if hard[f]:
+                hard_delta += -1 if after else 1
+            else:
+                soft_delta += weight[f] if after else -weight[f]
+    return hard_delta, soft_delta
+
+
+@njit(cache=True)
 def gibbs_sweep(S, D, out):  # type: ignore[no-untyped-def]
     """Resample every variable (blocks as a whole) once, in index order; if ``out`` has
-    entries, write each variable's conditional log-odds at its update into it."""
+    entries, write each variable's conditional log-odds at its update into it.
+
+    A variable's flip is evaluated from the counts (:func:`_flip_effect`) and applied
+    only if taken: in a coupled network most flips are refused, and applying and undoing
+    them cost ten times as much (a flip call passes both state tuples). The decisions and
+    the random stream are those of flipping first and undoing (the pure-Python twin)."""
     n_var = len(D.world)
     vblk, bptr, bvar = S.variable_block, S.block_ptr, S.block_variables
+    world, rng = D.world, D.rng
     for v in range(n_var):
         b = vblk[v]
         if b >= 0:
             if bvar[bptr[b]] == v:
                 _resample_block(b, S, D, out)
             continue
-        score_before = D.score[0]
-        hard_before = D.counts[1]
-        was_true = D.world[v] == 1
-        flip(v, S, D)
-        hard_after = D.counts[1]
-        if hard_after != hard_before:
-            # the flipped value breaks (or mends) a hard factor: stay (or keep it)
+        was_true = world[v] == 1
+        hard_delta, delta = _flip_effect(v, S, D)
+        if np.isnan(delta):
+            score_before, hard_before = D.score[0], D.counts[1]
+            flip(v, S, D)
+            hard_delta, delta = D.counts[1] - hard_before, D.score[0] - score_before
+            flip(v, S, D)
+        if hard_delta != 0:
+            # the flipped value breaks (or mends) a hard factor: stay (or take it)
             if len(out):
-                one_better = (hard_after > hard_before) == was_true
-                out[v] = np.inf if one_better else -np.inf
-            if hard_after > hard_before:
+                out[v] = np.inf if (hard_delta > 0) == was_true else -np.inf
+            if hard_delta < 0:
                 flip(v, S, D)
             continue
-        delta = D.score[0] - score_before
         if len(out):
             out[v] = -delta if was_true else delta
-        keep = 1.0 / (1.0 + np.exp(-delta))
-        if next_uniform(D.rng) >= keep:
+        if next_uniform(rng) < 1.0 / (1.0 + np.exp(-delta)):
             flip(v, S, D)
 
 
