@@ -20,6 +20,7 @@ from mlncla.inference.state import (
     flip,
     move,
     next_uniform,
+    set_violation,
 )
 
 __all__ = ["gibbs_sweep", "gibbs_sweeps"]
@@ -94,6 +95,53 @@ def _flip_effect(v, S, D):  # type: ignore[no-untyped-def]
     return hard_delta, soft_delta
 
 
+@njit(cache=True, inline="always")
+def _take_flip(v, S, D):  # type: ignore[no-untyped-def]
+    """:func:`~mlncla.inference.state.flip`, inlined into the sweep: a call passing both
+    state tuples costs several times the flip itself."""
+    x, ntrue, nsat = D.world, D.true_literals, D.satisfied_clauses
+    fcp, lpos, lcl, cfac = (
+        S.factor_clause_ptr,
+        S.literal_positive,
+        S.literal_clause,
+        S.clause_factor,
+    )
+    hard, weight, occurrence, requirement = (
+        S.factor_hard,
+        S.factor_weight,
+        S.occurrence_literal,
+        D.requirement,
+    )
+    x[v] = 1 - x[v]
+    now_true = x[v] == 1
+    soft_change = 0.0
+    hard_change = 0
+    for k in range(S.occurrence_ptr[v], S.occurrence_ptr[v + 1]):
+        lit = occurrence[k]
+        c = lcl[lit]
+        f = cfac[c]
+        n_clauses = fcp[f + 1] - fcp[f]
+        before = nsat[f] == n_clauses
+        if now_true == (lpos[lit] == 1):
+            ntrue[c] += 1
+            if ntrue[c] == 1:
+                nsat[f] += 1
+        else:
+            ntrue[c] -= 1
+            if ntrue[c] == 0:
+                nsat[f] -= 1
+        after = nsat[f] == n_clauses
+        if before != after:
+            if hard[f]:
+                hard_change += -1 if after else 1
+            else:
+                soft_change += weight[f] if after else -weight[f]
+            if requirement[f] != 0:
+                set_violation(f, (requirement[f] == 1) != after, D)
+    D.counts[1] += hard_change
+    D.score[0] += soft_change
+
+
 @njit(cache=True)
 def gibbs_sweep(S, D, out):  # type: ignore[no-untyped-def]
     """Resample every variable (blocks as a whole) once, in index order; if ``out`` has
@@ -124,12 +172,12 @@ def gibbs_sweep(S, D, out):  # type: ignore[no-untyped-def]
             if len(out):
                 out[v] = np.inf if (hard_delta > 0) == was_true else -np.inf
             if hard_delta < 0:
-                flip(v, S, D)
+                _take_flip(v, S, D)
             continue
         if len(out):
             out[v] = -delta if was_true else delta
         if next_uniform(rng) < 1.0 / (1.0 + np.exp(-delta)):
-            flip(v, S, D)
+            _take_flip(v, S, D)
 
 
 @njit(cache=True)

@@ -153,7 +153,7 @@ def next_index(rng, n):  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
-def _set_violation(f, violated, D):  # type: ignore[no-untyped-def]
+def set_violation(f, violated, D):  # type: ignore[no-untyped-def]
     unsat_list, unsat_pos, counters = D.unmet_list, D.unmet_position, D.counts
     if violated and unsat_pos[f] < 0:
         unsat_pos[f] = counters[0]
@@ -208,7 +208,7 @@ def flip(v, S, D):  # type: ignore[no-untyped-def]
                 D.score[0] += S.factor_weight[f] if after else -S.factor_weight[f]
             r = D.requirement[f]
             if r != 0:
-                _set_violation(f, (r == 1) != after, D)
+                set_violation(f, (r == 1) != after, D)
 
 
 @njit(cache=True)
@@ -281,7 +281,7 @@ def recount(S, D):  # type: ignore[no-untyped-def]
             D.score[0] += S.factor_weight[f]
         r = D.requirement[f]
         if r != 0 and (r == 1) != value:
-            _set_violation(f, True, D)
+            set_violation(f, True, D)
     bptr, bvar = S.block_ptr, S.block_variables
     for b in range(len(bptr) - 1):
         for k in range(bptr[b], bptr[b + 1]):
@@ -299,7 +299,7 @@ def reset_requirements(S, D):  # type: ignore[no-untyped-def]
     for f in range(len(S.factor_weight)):
         r = D.requirement[f]
         if r != 0 and (r == 1) != factor_value(f, S, D):
-            _set_violation(f, True, D)
+            set_violation(f, True, D)
 
 
 @njit(cache=True)
