@@ -18,6 +18,7 @@ from mlncla.inference.subnetwork import select_components
 from mlncla.inference.tempering import place_ladder, replicate, tempered_gibbs
 from mlncla.model import Evidence
 from mlncla.syntax import parse_database, parse_mln
+from tests.inference.large_weights import friends_smokers
 
 # Two clusters of 6 atoms, every ordered pair tied by a weight-6 implication, with opposite
 # pulls from their fields: a single-site Gibbs flip against 5 such clauses is taken with
@@ -67,10 +68,28 @@ def test_auto_tempers_near_deterministic_couplings_and_reports_it() -> None:
     d = result.diagnostics
     assert d.samplers == {"tempering": 1} and d.tempered_components == 1
     assert d.retempered_components == 0
+    # a dense cluster: on the short ladder the chains stay where they start, so auto
+    # tempers it again with the whole ladder (counted once as tempered)
+    assert d.whole_ladder_components == 1
     summary = d.to_json()
     assert summary["temperatures"] == d.temperatures > 2
     assert 0.05 < summary["swap_acceptance"] <= 1  # type: ignore[operator]
     _within_standard_error(result, infer(mln, query=["P", "Q"]))
+
+
+def test_auto_tempers_a_sparse_coupled_network_on_the_short_ladder() -> None:
+    # friends & smokers with couplings 9 / 6.6 (unit -3 on Cancer) on 80 people: the large
+    # component's exact answer by elimination (treewidth 8) is the reference
+    mln, evidence = friends_smokers(80, seed=0)
+    exact = infer(mln, evidence, query=["Smokes", "Cancer"])
+    assert exact.exact.all()
+    result = infer(
+        mln, evidence, query=["Smokes", "Cancer"], exact_max_atoms=0, exact_max_table=0, seed=3
+    )
+    d = result.diagnostics
+    assert d.samplers.get("tempering", 0) >= 1 and d.whole_ladder_components == 0
+    assert float(np.nanmax(d.rhat)) <= RHAT_LIMIT and not d.warnings
+    _within_standard_error(result, exact)
 
 
 def test_auto_tempers_a_gibbs_component_whose_chains_disagree() -> None:

@@ -62,6 +62,9 @@ class SamplerOptions:
     noise: float = 0.5  # WalkSAT random-walk probability
     max_flips: int | None = None  # WalkSAT / MaxWalkSAT flips per try
     tries: int = 3  # MaxWalkSAT restarts
+    # tempering: the weight of the heaviest soft coupling at the hottest level
+    # (default sampling.HOTTEST_COUPLING)
+    hottest_coupling: float | None = None
 
     def __post_init__(self) -> None:
         validate(
@@ -78,6 +81,7 @@ class SamplerOptions:
             noise=Real(low=0.0, high=1.0),
             max_flips=Integer(low=1, optional=True),
             tries=Integer(low=1),
+            hottest_coupling=Real(low=0.0, open_low=True, optional=True),
         )
 
 

@@ -47,7 +47,8 @@ class Diagnostics:
     line per solver which components it took and why.
 
     ``tempered_components`` were sampled by parallel tempering (``retempered_components``
-    of them after a Gibbs or MC-SAT run whose chains disagreed); ``temperatures`` is the
+    of them after a Gibbs or MC-SAT run whose chains disagreed, ``whole_ladder_components``
+    again with the whole ladder after the short one's chains disagreed); ``temperatures`` is the
     most levels a ladder had, ``swap_acceptance`` the lowest exchange rate between two
     adjacent levels while sampling (None if nothing was tempered).
     """
@@ -80,6 +81,7 @@ class Diagnostics:
     solvers: tuple[str, ...] = ()
     tempered_components: int = 0
     retempered_components: int = 0
+    whole_ladder_components: int = 0
     temperatures: int = 0
     swap_acceptance: float | None = None
 
@@ -115,6 +117,7 @@ class Diagnostics:
             "sampled_components": self.sampled_components,
             "tempered_components": self.tempered_components,
             "retempered_components": self.retempered_components,
+            "whole_ladder_components": self.whole_ladder_components,
             "temperatures": self.temperatures,
             "swap_acceptance": self.swap_acceptance,
             "factors": self.factors,

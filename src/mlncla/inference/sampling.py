@@ -33,6 +33,7 @@ from mlncla.model.evidence import Evidence
 __all__ = [
     "HOTTEST_COUPLING",
     "NEAR_DETERMINISTIC_WEIGHT",
+    "SHORT_LADDER_COUPLING",
     "TEMPERING_CHAINS",
     "TEMPERING_SHARE",
     "SampledPart",
@@ -49,16 +50,25 @@ __all__ = [
 # can freeze, which is what MC-SAT's slice moves and tempering's hot replicas are for.
 NEAR_DETERMINISTIC_WEIGHT = 5.0
 # ``auto`` tempers with at most this many chains and this share of ``samples``: a round
-# costs one sweep per level (15-40 on coupled smokers), and the exchanges decorrelate the
-# b = 1 chain within a few rounds, so that 2 chains x 100 kept rounds at 300 people are
-# about 0.001 off a long tempered reference (mean absolute error), where 1000 MC-SAT
-# steps are 0.04 off -- at 4x their CPU time (8x at 1000 people, 46 levels;
-# benchmarks/bench_coupled.py).
+# costs one sweep per level (12-26 on coupled smokers), and the exchanges decorrelate the
+# b = 1 chain within a few rounds, so that 2 chains x 150 kept rounds are about 0.0005
+# off a long tempered reference (mean absolute error; split-R-hat 1.03-1.05) at 300 and
+# 1000 people, where 1000 MC-SAT steps are 0.04 off (benchmarks/bench_coupled.py).
 TEMPERING_CHAINS = 2
-TEMPERING_SHARE = 0.2
-# Tempering's hottest level puts the heaviest soft coupling at this weight (there chains
-# mix); a component without a heavier one has nothing to temper and is not sampled again.
+TEMPERING_SHARE = 0.3
+# Tempering's hottest level puts the heaviest soft coupling at this weight; there a chain
+# forgets its start even inside a dense cluster (six atoms tied pairwise by weight 6:
+# a flip against five couplings of 0.5 is taken every few sweeps). A component without
+# a heavier coupling has nothing to temper and is not sampled again.
 HOTTEST_COUPLING = 0.5
+# ``auto`` tempers with a shorter ladder first, heaviest coupling at this weight: on a
+# sparse network (coupled smokers) chains mix there already, and the levels between it
+# and HOTTEST_COUPLING, where the score spreads most, are half the ladder (at 1000 people
+# 24 levels instead of 46, and with the same budget split-R-hat 1.05 instead of 1.16-1.23).
+# In a dense cluster the chains stay where they start (couplings of 2 five times against
+# a flip), their split-R-hat says so, and auto tempers those components again with the
+# whole ladder.
+SHORT_LADDER_COUPLING = 2.0
 
 Progress = Callable[[int, int], None] | None
 
@@ -76,6 +86,7 @@ class SampledPart:
     failures: int = 0
     tempered: int = 0  # components tempered (directly or after their chains disagreed)
     retempered: int = 0  # of which after a plain sampler's chains disagreed
+    whole_ladder: int = 0  # of which again with the whole ladder after the short one's
 
     def tempering_diagnostics(self) -> dict[str, Any]:
         """The :class:`~mlncla.inference.result.Diagnostics` fields about tempering."""
@@ -84,6 +95,7 @@ class SampledPart:
         return {
             "tempered_components": self.tempered,
             "retempered_components": self.retempered,
+            "whole_ladder_components": self.whole_ladder,
             "temperatures": max((r.levels for r in reports), default=0),
             "swap_acceptance": min(rates, default=None),
         }
@@ -160,17 +172,19 @@ def solve_sampled(
     progress: Progress = None,
 ) -> SampledPart:
     """Run each group's sampler (``options`` with a seed per group); with ``auto``, temper
-    within auto's budget and sample again by tempering the components of a Gibbs or MC-SAT
-    group whose chains disagree."""
+    within auto's budget, first with the short ladder, and sample again by tempering (with
+    the whole ladder after the short one) the components whose chains disagree."""
     part = SampledPart()
     kept = per_chain_samples(options.samples, options.chains)
     per_group = options.chains * (options.burn_in + kept)
-    plan = list(groups)
+    short = SHORT_LADDER_COUPLING if auto else None
+    # (algorithm, components, tempering's hottest coupling: None for its default)
+    plan = [(name, group, short if name == "tempering" else None) for name, group in groups]
     k = 0
     while k < len(plan):
-        name, group = plan[k]
+        name, group, hottest = plan[k]
         local = select_components(network, components, group, w)
-        run = _options(name, options, _seed(options.seed, k), auto=auto)
+        run = _options(name, options, _seed(options.seed, k), auto=auto, hottest=hottest)
         report = None
         if progress is not None:
 
@@ -178,21 +192,26 @@ def solve_sampled(
                 progress(offset + done * per_group // max(total, 1), len(plan) * per_group)
 
         result = ALGORITHMS.get(name)(local, run, report)
-        if name == "tempering":
+        if name == "tempering" and hottest != HOTTEST_COUPLING:
             part.tempered += len(group)
-        rerun = np.zeros(0, dtype=np.int64)
-        if auto and name in ("gibbs", "mcsat") and result.rhat is not None:
+        again = np.zeros(local.n_components, dtype=bool)
+        # a plain sampler's or the short ladder's chains disagree: temper (again, longer)
+        may_retry = name in ("gibbs", "mcsat") or (name == "tempering" and hottest == short)
+        if auto and may_retry and short is not None and result.rhat is not None:
             worst = np.full(local.n_components, 1.0)
             np.maximum.at(worst, local.component, np.nan_to_num(result.rhat, nan=1.0))
             temperable = heaviest_coupling(network, components, w)[group] > HOTTEST_COUPLING
-            rerun = group[(worst > RHAT_LIMIT) & temperable]
-        if len(rerun):
-            # keep the rest of this group's answers; the tempered run replaces these
             again = (worst > RHAT_LIMIT) & temperable
+        if again.any():
+            # keep the rest of this group's answers; the tempered run replaces these
             result = _subset(result, ~np.isin(local.component, np.flatnonzero(again)))
             local = select_components(network, components, group[~again], w)
-            plan.append(("tempering", rerun))
-            part.retempered += len(rerun)
+            if name == "tempering":
+                plan.append(("tempering", group[again], HOTTEST_COUPLING))
+                part.whole_ladder += int(again.sum())
+            else:
+                plan.append(("tempering", group[again], short))
+                part.retempered += int(again.sum())
         if local.n_variables:
             part.variables.append(local.variables)
             part.solutions.append(result)
@@ -206,7 +225,9 @@ def solve_sampled(
     return part
 
 
-def _options(name: str, options: SamplerOptions, seed: int | None, *, auto: bool) -> SamplerOptions:
+def _options(
+    name: str, options: SamplerOptions, seed: int | None, *, auto: bool, hottest: float | None
+) -> SamplerOptions:
     samples, chains = options.samples, options.chains
     if name == "maxwalksat":
         chains = 1
@@ -214,7 +235,12 @@ def _options(name: str, options: SamplerOptions, seed: int | None, *, auto: bool
         samples = max(1, round(samples * TEMPERING_SHARE))
         chains = min(chains, TEMPERING_CHAINS)
     return SamplerOptions(
-        samples=samples, burn_in=options.burn_in, seed=seed, chains=chains, keep_chain=False
+        samples=samples,
+        burn_in=options.burn_in,
+        seed=seed,
+        chains=chains,
+        keep_chain=False,
+        hottest_coupling=hottest,
     )
 
 

@@ -19,14 +19,15 @@ kernel's conditional log-odds give Rao-Blackwellised marginals as in the plain s
 Only the soft score depends on b, so an exchange swaps the levels of two copies (their
 weights) and never their worlds.
 
-**Ladder.** The hottest level puts the heaviest soft coupling at ``HOTTEST_COUPLING``
-(there chains mix). The ladder starts geometric with ``INITIAL_LEVELS`` levels; during
-burn-in it is re-placed ``ADAPTATIONS`` times (:func:`place_ladder`): with lambda(b) =
-sd(S) / sqrt(pi) measured at each level and Lambda(b) its integral from b = 1 (the
-communication barrier of Syed et al. 2021, sec. 3), the new levels sit at equal steps of
-Lambda, as many as bring the expected acceptance of each pair to about
-``TARGET_ACCEPTANCE`` (at most ``MAX_LEVELS``). After burn-in the ladder is fixed, so the
-kept samples come from one time-homogeneous chain.
+**Ladder.** The hottest level puts the heaviest soft coupling at
+``SamplerOptions.hottest_coupling`` (default ``HOTTEST_COUPLING``: there chains mix; auto
+tries a shorter ladder first, see :mod:`mlncla.inference.sampling`). The ladder starts
+geometric with ``INITIAL_LEVELS`` levels; during burn-in it is re-placed ``ADAPTATIONS``
+times (:func:`place_ladder`): with lambda(b) = sd(S) / sqrt(pi) measured at each level
+and Lambda(b) its integral from b = 1 (the communication barrier of Syed et al. 2021,
+sec. 3), the new levels sit at equal steps of Lambda, as many as bring the expected
+acceptance of each pair to about ``TARGET_ACCEPTANCE`` (at most ``MAX_LEVELS``). After
+burn-in the ladder is fixed, so the kept samples come from one time-homogeneous chain.
 
 **Replicas as one network.** The K copies are disjoint copies of the network in one set
 of kernel arrays (:func:`replicate`), so one compiled call sweeps them all (a call per
@@ -86,9 +87,9 @@ class TemperingReport:
     swap_acceptance: tuple[float, ...]
 
 
-def hottest_beta(local: LocalNetwork) -> float:
+def hottest_beta(local: LocalNetwork, coupling: float = HOTTEST_COUPLING) -> float:
     """The hottest inverse temperature: the heaviest soft coupling (a factor over several
-    atoms) weighs ``HOTTEST_COUPLING`` there (1 if none is heavier).
+    atoms) weighs ``coupling`` there (1 if none is heavier).
 
     >>> import numpy as np
     >>> from types import SimpleNamespace
@@ -96,12 +97,12 @@ def hottest_beta(local: LocalNetwork) -> float:
     ...     factor_hard=np.array([False, False]), factor_clause_ptr=np.array([0, 1, 2]),
     ...     clause_literal_ptr=np.array([0, 2, 3]))
     >>> round(hottest_beta(local), 4)
-    0.0556
+    0.2222
     """
     literals = np.diff(local.clause_literal_ptr[local.factor_clause_ptr])
-    coupling = (literals > 1) & ~local.factor_hard
-    heaviest = float(np.abs(local.factor_weight[coupling]).max()) if coupling.any() else 0.0
-    return min(1.0, HOTTEST_COUPLING / heaviest) if heaviest > 0 else 1.0
+    couples = (literals > 1) & ~local.factor_hard
+    heaviest = float(np.abs(local.factor_weight[couples]).max()) if couples.any() else 0.0
+    return min(1.0, coupling / heaviest) if heaviest > 0 else 1.0
 
 
 def place_ladder(betas: NDArray[np.float64], spread: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -185,11 +186,12 @@ class _Replicas:
         self._index(1)
 
     def _index(self, copies: int) -> None:
-        n_clauses = np.diff(self.S.factor_clause_ptr)
-        self.n_clauses = n_clauses
-        self.weight = self.S.factor_weight.copy()  # b = 1
-        self.copy_of_factor = np.repeat(np.arange(copies), self.local.n_factors)
-        self.soft = ~self.S.factor_hard
+        # the copies are equal blocks of factors, copy c's at rows c of a (copies, factors)
+        # view: weights and scores by broadcasting, not by indexing every factor
+        one = self.local
+        self.n_clauses = np.diff(self.S.factor_clause_ptr).reshape(copies, one.n_factors)
+        self.soft_weight = np.where(one.factor_hard, 0.0, one.factor_weight)  # b = 1
+        self.weight = one.factor_weight.astype(np.float64)
         self.reset_counts()
 
     def reset_counts(self) -> None:
@@ -202,16 +204,17 @@ class _Replicas:
 
     def scores(self) -> NDArray[np.float64]:
         """Each copy's soft score at b = 1."""
-        true = self.D.satisfied_clauses == self.n_clauses
-        value = np.where(true & self.soft, self.weight, 0.0)
-        scores: NDArray[np.float64] = np.bincount(
-            self.copy_of_factor, value, minlength=len(self.level)
-        ).astype(np.float64)
+        true = self.D.satisfied_clauses.reshape(self.n_clauses.shape) == self.n_clauses
+        scores: NDArray[np.float64] = true.astype(np.float64) @ self.soft_weight
         return scores
 
     def set_weights(self, scores: NDArray[np.float64] | None = None) -> None:
         """Weights and the total score for the current levels (``scores``: the copies')."""
-        self.S.factor_weight[:] = self.weight * self.betas[self.level][self.copy_of_factor]
+        np.multiply(
+            self.weight[None, :],
+            self.betas[self.level][:, None],
+            out=self.S.factor_weight.reshape(self.n_clauses.shape),
+        )
         scores = self.scores() if scores is None else scores
         self.D.score[0] = float(np.dot(self.betas[self.level], scores))
 
@@ -313,7 +316,7 @@ def _run(
     n_var = local.n_variables
     per_chain = per_chain_samples(options.samples, options.chains)
     statistics = ChainStatistics(options.chains, per_chain, n_var)
-    hottest = hottest_beta(local)
+    hottest = hottest_beta(local, options.hottest_coupling or HOTTEST_COUPLING)
     # adaptation needs a few exchanges per pair between re-placements
     burn_in = max(options.burn_in, 16 * (ADAPTATIONS + 1))
     adapt_at = {burn_in * (a + 1) // (ADAPTATIONS + 1) for a in range(ADAPTATIONS)}
