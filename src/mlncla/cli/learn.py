@@ -146,6 +146,16 @@ def register(commands: Any) -> None:
     )
     add_option(
         parser,
+        "--max-ground-literals",
+        owner=LearningOptions,
+        name="max_ground_literals",
+        type=int,
+        metavar="N",
+        help="generative: refuse when the groundings one flip can change would hold more "
+        "than N literals (default %(default)s)",
+    )
+    add_option(
+        parser,
         "--blas-threads",
         owner=LearningOptions,
         name="blas_threads",
@@ -190,6 +200,7 @@ def run(args: argparse.Namespace) -> int:
             separate_databases=args.multiple_databases,
             blas_threads=args.blas_threads or None,
             max_ground_atoms=args.max_ground_atoms,
+            max_ground_literals=args.max_ground_literals,
             progress=lambda i, _value: bar(i, args.max_iterations),
         )
     if args.output is not None:

@@ -303,7 +303,7 @@ def _learn(
         )
     else:
         objective = PseudoLikelihood.from_worlds(
-            expanded, worlds, predicates=query or None, weighting=options.pll_weighting
+            expanded, worlds, predicates=query or None, **options.pll_keywords
         )
     if optimizer == "lbfgs" and np.isnan(objective.value_and_gradient(expanded.weights)[0]):
         raise MlnclaError(

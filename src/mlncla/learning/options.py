@@ -7,7 +7,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from mlncla.learning.optimizers import OPTIMIZERS
-from mlncla.learning.pll import WEIGHTINGS
+from mlncla.learning.pll import CHUNK_LITERALS, FLIPS, MAX_LITERALS, WEIGHTINGS
 from mlncla.model.evidence import MAX_GROUND_ATOMS
 from mlncla.options import Flag, Integer, OneOf, Real, Rule, validate
 
@@ -104,6 +104,14 @@ class LearningOptions:
     max_ground_atoms
         Refuse a training world of more ground atoms than this (its atom table is sized
         before it is allocated; as ``GroundingOptions.max_atoms`` for inference).
+    max_ground_literals, chunk_literals
+        Generative: refuse (``GroundingLimitError``) when the groundings whose truth one
+        flip can change, as the join enumerates them, would hold more literals than
+        ``max_ground_literals``; they are evaluated ``chunk_literals`` at a time (memory).
+    pll_flips
+        Generative: ``"streamed"`` (default) enumerates only the groundings one flip can
+        change, in chunks; ``"network"`` grounds every binding in memory (the naive twin,
+        for comparison: its memory follows the product of the domains).
 
     >>> LearningOptions(method="generative").resolved_optimizer
     'lbfgs'
@@ -127,6 +135,9 @@ class LearningOptions:
     l1_penalty: float = 0.0
     blas_threads: int | None = 1
     max_ground_atoms: int = MAX_GROUND_ATOMS
+    max_ground_literals: int = MAX_LITERALS
+    chunk_literals: int = CHUNK_LITERALS
+    pll_flips: str = "streamed"
 
     def __post_init__(self) -> None:
         validate(
@@ -149,12 +160,25 @@ class LearningOptions:
             l1_penalty=Real(low=0.0),
             blas_threads=Integer(low=1, optional=True),
             max_ground_atoms=Integer(low=1),
+            max_ground_literals=Integer(low=1),
+            chunk_literals=Integer(low=1),
+            pll_flips=OneOf(*FLIPS),
         )
         # arrays are kept as tuples: the options stay hashable and comparable
         for name in ("prior_stdev", "prior_mean"):
             value = getattr(self, name)
             if not isinstance(value, str | int | float) and value is not None:
                 object.__setattr__(self, name, _numbers(value))
+
+    @property
+    def pll_keywords(self) -> dict[str, Any]:
+        """The keywords of :meth:`PseudoLikelihood.from_worlds` these options set."""
+        return {
+            "weighting": self.pll_weighting,
+            "flips": self.pll_flips,
+            "max_literals": self.max_ground_literals,
+            "chunk_literals": self.chunk_literals,
+        }
 
     @property
     def resolved_optimizer(self) -> str:

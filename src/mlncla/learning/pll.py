@@ -17,15 +17,14 @@ ground formula false are certain given their blanket and drop out.
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Sequence
-from dataclasses import dataclass, replace
+from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
 from scipy.sparse import csr_matrix, vstack
 
-from mlncla.errors import HardConstraintError, MlnclaError
-from mlncla.grounding import GroundNetwork, ground
+from mlncla.errors import MlnclaError
 from mlncla.learning.block_pll import (
     block_atoms,
     block_rows,
@@ -33,113 +32,35 @@ from mlncla.learning.block_pll import (
     grouped_hessian_vector,
     grouped_value,
 )
-from mlncla.logic.formula import Constant
-from mlncla.logic.transform import substitute
+from mlncla.learning.flips import streamed_flips
+from mlncla.learning.flips_reference import Pieces, flip_pieces, reference_flips
 from mlncla.model.evidence import Evidence
 from mlncla.model.mln import MLN
 from mlncla.numeric import logistic, softplus
-from mlncla.syntax.printer import format_formula
 
 __all__ = ["PseudoLikelihood", "flip_deltas"]
 
 WEIGHTINGS = ("predicate", "none")
+FLIPS = ("streamed", "network")
+MAX_LITERALS = 200_000_000  # as GroundingOptions.max_literals
+CHUNK_LITERALS = 4_000_000  # as GroundingOptions.chunk_literals
+_flip_deltas_reference = reference_flips
 
 
-def _everything_unknown(world: Evidence) -> Evidence:
-    return Evidence(
-        world.index,
-        np.full(world.index.size, -1, dtype=np.int8),
-        closed_world=frozenset(),
-        query=frozenset(p.name for p in world.signature.predicates),
-        databases=world.databases,
-    )
-
-
-def _template_pieces(mln: MLN, template: int, first: int, count: int) -> Iterator[tuple[int, MLN]]:
-    """The formulas of one template as small MLNs ``(first formula, MLN)``, in order.
-
-    A template with ``+`` variables is split over the constants of its first one: its
-    formulas run row-major over the ``+`` domains, so each constant's formulas are a
-    contiguous block, the expansion of the template with that constant filled in (the
-    affordance templates give 22, 33, 4, 3 and 22 pieces).
-    """
-    source = mln.templates[template]
-    block = mln.formulas[first : first + count]
-    plus = source.plus_variables
-    if not plus or count == 1:
-        pieces = [(first, source, [replace(f, template=0) for f in block])]
-    else:
-        variable = plus[0]
-        domain = dict(source.variable_domains)[variable]
-        size = len(mln.signature.domain(domain).constants)
-        stride = count // size
-        pieces = []
-        for k in range(size):
-            members = block[k * stride : (k + 1) * stride]
-            constant = members[0].binding[0][1]
-            piece = replace(
-                source,
-                formula=substitute(source.formula, {variable: Constant(constant)}),
-                variable_domains=tuple(p for p in source.variable_domains if p[0] != variable),
-            )
-            formulas = [replace(f, template=0, binding=f.binding[1:]) for f in members]
-            pieces.append((first + k * stride, piece, formulas))
-    for start, piece, formulas in pieces:
-        n = len(formulas)
-        yield (
-            start,
-            MLN(
-                mln.signature,
-                (piece,),
-                formulas,
-                mln.weights[start : start + n],
-                mln.hard[start : start + n],
-            ),
-        )
-
-
-def _piece_flips(
-    piece: MLN, unknown: Evidence, world: Evidence, pinned: NDArray[np.bool_]
-) -> tuple[NDArray[np.int32], NDArray[np.int32], NDArray[np.float32]]:
-    """One piece's non-zero flip deltas (the vectorised construction, on a network small
-    enough that its temporaries stay small)."""
-    atoms, formulas, deltas, held = _network_flips(ground(piece, unknown), world)
-    pinned |= held
-    # int32 ids, float32 deltas (small integers: exact) halve what the pieces hold
-    return atoms.astype(np.int32), formulas.astype(np.int32), deltas.astype(np.float32)
-
-
-Pieces = list[tuple[NDArray[np.int32], NDArray[np.int32], NDArray[np.float32]]]
-
-
-def _flip_pieces(mln: MLN, world: Evidence) -> tuple[Pieces, NDArray[np.bool_]]:
-    """The sparse Delta's (atom, formula, delta) entries, one piece of a template at a
-    time (see :func:`_template_pieces`), and the atoms pinned by hard formulas.
-
-    Each piece is grounded (with every atom unknown) and reduced to its non-zero flip
-    deltas before the next, so memory follows the output, not the network.
-    """
-    everything_unknown = _everything_unknown(world)
-    pinned = np.zeros(world.index.size, dtype=bool)
-    pieces: Pieces = []
-    first = 0
-    for template, count in enumerate(mln.template_sizes()):
-        if count:
-            for start, piece in _template_pieces(mln, template, first, count):
-                try:
-                    found = _piece_flips(piece, everything_unknown, world, pinned)
-                except _HardViolationError as violation:
-                    raise _violated(mln, start + violation.formula) from None
-                pieces.append((found[0], found[1] + np.int32(start), found[2]))
-        first += count
-    return pieces, pinned
+def _pieces(
+    mln: MLN, world: Evidence, flips: str, max_literals: int, chunk_literals: int
+) -> tuple[Pieces, NDArray[np.bool_]]:
+    """The Delta's entries by the streamed join (default) or the in-memory network twin."""
+    if flips == "network":
+        return flip_pieces(mln, world)
+    return streamed_flips(mln, world, max_literals=max_literals, chunk_literals=chunk_literals)
 
 
 def _flip_deltas(
     mln: MLN, world: Evidence
 ) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64], NDArray[np.bool_]]:
     """(atom, formula, delta) triples of the sparse Delta, and atoms pinned by hard formulas."""
-    pieces, pinned = _flip_pieces(mln, world)
+    pieces, pinned = _pieces(mln, world, "streamed", MAX_LITERALS, CHUNK_LITERALS)
     if not pieces:
         empty = np.zeros(0, dtype=np.int64)
         return empty, empty, np.zeros(0), pinned
@@ -147,88 +68,6 @@ def _flip_deltas(
         np.concatenate([p[0] for p in pieces]).astype(np.int64),
         np.concatenate([p[1] for p in pieces]).astype(np.int64),
         np.concatenate([p[2] for p in pieces]).astype(np.float64),
-        pinned,
-    )
-
-
-def _flip_deltas_reference(
-    mln: MLN, world: Evidence
-) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64], NDArray[np.bool_]]:
-    """The twin of :func:`_flip_deltas`: the whole network at once."""
-    try:
-        return _network_flips(ground(mln, _everything_unknown(world)), world)
-    except _HardViolationError as violation:
-        raise _violated(mln, violation.formula) from None
-
-
-def _violated(mln: MLN, formula: int) -> HardConstraintError:
-    template = mln.templates[mln.formulas[formula].template]
-    return HardConstraintError(
-        "the training data violates the hard formula "
-        f"'{format_formula(mln.formulas[formula].formula)}'",
-        span=template.span,
-        hint="fix the training data, or make the formula soft by giving it a weight",
-    )
-
-
-class _HardViolationError(Exception):
-    """A hard formula (index within the grounded MLN) is false in the world."""
-
-    def __init__(self, formula: int) -> None:
-        self.formula = formula
-
-
-def _network_flips(
-    net: GroundNetwork, world: Evidence
-) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64], NDArray[np.bool_]]:
-    """(atom, formula, delta) of every non-zero flip delta of the network's factors in the
-    fully observed ``world``, and the atoms pinned by hard factors (vectorised: each
-    factor's literals are re-evaluated with each of its atoms flipped)."""
-    values = world.values
-    lit_true = (values[net.literal_atom] == 1) == net.literal_positive
-    clause_starts = net.clause_literal_ptr[:-1]
-    factor_starts = net.factor_clause_ptr[:-1]
-    n_lit = net.literal_count
-    if n_lit == 0:
-        empty = np.zeros(0, dtype=np.int64)
-        return empty, empty, np.zeros(0), np.zeros(world.index.size, dtype=bool)
-    clause_true = np.logical_or.reduceat(lit_true, clause_starts)
-    factor_true = np.logical_and.reduceat(clause_true, factor_starts)
-    literal_factor = net.literal_factor()
-    # One (factor, atom) pair per distinct atom of each factor.
-    pair_keys = np.sort(literal_factor * world.index.size + net.literal_atom)
-    pair_keys = pair_keys[np.concatenate(([True], pair_keys[1:] != pair_keys[:-1]))]
-    pair_factor = pair_keys // world.index.size
-    pair_atom = pair_keys % world.index.size
-    # Expand each pair to its factor's literals and re-evaluate with the atom flipped.
-    first = net.clause_literal_ptr[net.factor_clause_ptr[pair_factor]]
-    last = net.clause_literal_ptr[net.factor_clause_ptr[pair_factor + 1]]
-    lengths = last - first
-    pair_of = np.repeat(np.arange(len(pair_keys)), lengths)
-    literal = np.repeat(first, lengths) + (
-        np.arange(lengths.sum()) - np.repeat(np.cumsum(lengths) - lengths, lengths)
-    )
-    flipped = lit_true[literal] ^ (net.literal_atom[literal] == pair_atom[pair_of])
-    clause_of_literal = np.repeat(np.arange(net.clause_count), np.diff(net.clause_literal_ptr))
-    clause_key = pair_of * net.clause_count + clause_of_literal[literal]
-    boundaries = np.concatenate(([0], np.flatnonzero(np.diff(clause_key)) + 1))
-    clause_value = np.logical_or.reduceat(flipped, boundaries)
-    clause_pair = pair_of[boundaries]
-    pair_bounds = np.concatenate(([0], np.flatnonzero(np.diff(clause_pair)) + 1))
-    factor_flipped = np.logical_and.reduceat(clause_value, pair_bounds)
-    before = factor_true[pair_factor]
-    change = factor_flipped.astype(np.float64) - before.astype(np.float64)
-    formula = net.factor_formula[pair_factor]
-    hard = net.mln.hard[formula]
-    if np.any(hard & ~before):
-        raise _HardViolationError(int(formula[np.flatnonzero(hard & ~before)[0]]))
-    pinned = np.zeros(world.index.size, dtype=bool)
-    pinned[pair_atom[hard & (change < 0)]] = True
-    soft = ~hard & (change != 0)
-    return (
-        pair_atom[soft],
-        formula[soft],
-        change[soft] * net.factor_multiplicity[pair_factor[soft]],
         pinned,
     )
 
@@ -298,6 +137,9 @@ class PseudoLikelihood:
         *,
         predicates: Sequence[str] | None = None,
         weighting: str = "predicate",
+        flips: str = "streamed",
+        max_literals: int = MAX_LITERALS,
+        chunk_literals: int = CHUNK_LITERALS,
     ) -> PseudoLikelihood:
         """The PLL of the training ``worlds`` under ``mln``'s formulas.
 
@@ -312,12 +154,19 @@ class PseudoLikelihood:
         weighting
             ``"predicate"`` weights each atom by 1 / (its predicate's atom count), so every
             predicate counts the same; ``"none"`` gives every atom weight 1.
+        flips
+            How the flip deltas are found: ``"streamed"`` enumerates, a chunk of about
+            ``chunk_literals`` literals at a time, only the groundings a flip can change
+            (:mod:`mlncla.learning.flips`), refusing more than ``max_literals`` candidate
+            literals; ``"network"`` grounds every binding in memory (the twin).
 
         Raises
         ------
+        GroundingLimitError
+            If the streamed enumeration would evaluate more than ``max_literals`` literals.
         MlnclaError
-            For an unknown ``weighting``, or a formula with two atoms of one ``!`` block
-            predicate.
+            For an unknown ``weighting`` or ``flips``, or a formula with two atoms of one
+            ``!`` block predicate.
         HardConstraintError
             If a training world violates a hard formula, or one of its blocks does not have
             exactly one true atom.
@@ -326,11 +175,13 @@ class PseudoLikelihood:
             raise MlnclaError(
                 f"unknown PLL weighting {weighting!r} (valid: {', '.join(WEIGHTINGS)})"
             )
+        if flips not in FLIPS:
+            raise MlnclaError(f"unknown PLL flips {flips!r} (valid: {', '.join(FLIPS)})")
         matrices, weights, starts = [], [], []
         n_formulas = len(mln)
         grouped = False
         for world in worlds:
-            pieces, pinned = _flip_pieces(mln, world)
+            pieces, pinned = _pieces(mln, world, flips, max_literals, chunk_literals)
             index = world.index
             modelled = predicates or [p.name for p in world.signature.predicates]
             blocks = block_atoms(mln, world, modelled)
