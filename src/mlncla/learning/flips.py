@@ -28,7 +28,7 @@ does on a whole network. Memory is a chunk of bindings plus the non-zero deltas.
 from __future__ import annotations
 
 import itertools
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -48,47 +48,101 @@ Literal = AtomLiteral | EqualityLiteral
 Entries = tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]]
 
 
+# per variable of a program: its variable in a sub-program (or -1) and else its constant
+Substitution = tuple[tuple[int, int], ...]
+
+
 @dataclass(frozen=True)
 class _Pattern:
     """The bindings of clause ``clause`` whose true literals are exactly ``columns``
-    (``empty_too``: or none), enumerated with ``plan`` over the sub-clause ``program``;
-    ``estimate`` is the plan's, times 1 / domain size for each equality it adds (the
-    join filters by them as soon as their variables are bound)."""
+    (``empty_too``: or none), enumerated with ``plan`` over the sub-clause ``program``
+    whose variables ``substitution`` maps the program's to."""
 
     clause: int
     columns: tuple[int, ...]
     empty_too: bool
     program: FormulaProgram
     plan: ClausePlan
-    estimate: float
+    substitution: Substitution
+
+    def bindings(self, binding: tuple[NDArray[np.int64], ...]) -> tuple[NDArray[np.int64], ...]:
+        """The program's bindings of a chunk of the sub-program's."""
+        n = len(binding[0]) if binding else 1
+        return tuple(
+            binding[v] if v >= 0 else np.full(n, c, dtype=np.int64) for v, c in self.substitution
+        )
 
 
-def _unify(first: AtomLiteral, other: AtomLiteral) -> list[EqualityLiteral] | None:
-    """The negated equalities that hold iff the two literals ground to one atom (None if
-    they never can: two different constants)."""
-    out = []
-    pairs = zip(first.variables, first.constants, other.variables, other.constants, strict=True)
-    for v1, c1, v2, c2 in pairs:
-        if v1 < 0 and v2 < 0:
-            if c1 != c2:
-                return None
-        elif v1 >= 0 and v2 >= 0:
-            if v1 != v2:
-                out.append(EqualityLiteral(v1, -1, v2, -1, positive=False))
-        elif v1 >= 0:
-            out.append(EqualityLiteral(v1, -1, -1, c2, positive=False))
-        else:
-            out.append(EqualityLiteral(v2, -1, -1, c1, positive=False))
-    return out
+def _unifier(
+    program: FormulaProgram, literals: list[AtomLiteral]
+) -> tuple[Substitution, list[int]] | None:
+    """The most general substitution under which the literals ground to one atom, and
+    the program's variables that stay (None if they never can: two different constants)."""
+    parent = list(range(len(program.variables)))
+    constant: dict[int, int] = {}
+
+    def root(v: int) -> int:
+        while parent[v] != v:
+            v = parent[v]
+        return v
+
+    head = literals[0]
+    for other in literals[1:]:
+        pairs = zip(head.variables, head.constants, other.variables, other.constants, strict=True)
+        for v1, c1, v2, c2 in pairs:
+            if v1 < 0 and v2 < 0:
+                if c1 != c2:
+                    return None
+            elif v1 >= 0 and v2 >= 0:
+                r1, r2 = root(v1), root(v2)
+                if r1 != r2:
+                    parent[r2] = r1
+                    if r2 in constant:
+                        if constant.setdefault(r1, constant[r2]) != constant[r2]:
+                            return None
+                        del constant[r2]
+            else:
+                r, c = (root(v1), c2) if v1 >= 0 else (root(v2), c1)
+                if constant.setdefault(r, c) != c:
+                    return None
+    kept = [v for v in range(len(parent)) if root(v) == v and v not in constant]
+    position = {v: i for i, v in enumerate(kept)}
+    return (
+        tuple(
+            (position[root(v)], -1) if root(v) in position else (-1, constant[root(v)])
+            for v in range(len(parent))
+        ),
+        kept,
+    )
+
+
+def _substitute(lit: Literal, substitution: Substitution) -> Literal:
+    if isinstance(lit, AtomLiteral):
+        pairs = [
+            substitution[v] if v >= 0 else (-1, c)
+            for v, c in zip(lit.variables, lit.constants, strict=True)
+        ]
+        return replace(
+            lit,
+            variables=tuple(v for v, _ in pairs),
+            constants=tuple(max(c, 0) for _, c in pairs),
+        )
+    left = substitution[lit.left_variable] if lit.left_variable >= 0 else (-1, lit.left_constant)
+    right = (
+        substitution[lit.right_variable] if lit.right_variable >= 0 else (-1, lit.right_constant)
+    )
+    return EqualityLiteral(left[0], left[1], right[0], right[1], lit.positive)
 
 
 def _patterns(program: FormulaProgram, sets: AtomSets) -> list[_Pattern]:
     """Every (clause, true set) the enumeration visits, with its sub-clause planned."""
     out = []
     first = 0
+    identity = tuple((v, -1) for v in range(len(program.variables)))
+    everything = list(range(len(program.variables)))
     for k, clause in enumerate(program.clauses):
-        candidates: list[tuple[tuple[int, ...], list[Literal]]] = [
-            ((j,), [lit for i, lit in enumerate(clause) if i != j]) for j in range(len(clause))
+        candidates: list[tuple[tuple[int, ...], Substitution, list[int]]] = [
+            ((j,), identity, everything) for j in range(len(clause))
         ]
         classes: dict[tuple[str, bool], list[int]] = {}
         for i, lit in enumerate(clause):
@@ -97,32 +151,23 @@ def _patterns(program: FormulaProgram, sets: AtomSets) -> list[_Pattern]:
         for members in classes.values():
             for size in range(2, len(members) + 1):
                 for group in itertools.combinations(members, size):
-                    head = clause[group[0]]
-                    assert isinstance(head, AtomLiteral)
-                    equalities: list[Literal] = []
-                    for i in group[1:]:
-                        other = clause[i]
-                        assert isinstance(other, AtomLiteral)
-                        found = _unify(head, other)
-                        if found is None:
-                            break
-                        equalities.extend(found)
-                    else:
-                        rest = [lit for i, lit in enumerate(clause) if i not in group]
-                        candidates.append((group, rest + list(dict.fromkeys(equalities))))
-        for local, literals in candidates:
-            sub = FormulaProgram(
-                program.variables, program.variable_sizes, (tuple(literals),), always_true=False
-            )
-            plan = plan_clause(sub, 0, sets)
-            sizes = [
-                program.variable_sizes[lit.left_variable]
-                for lit in literals[len(clause) - len(local) :]
-                if isinstance(lit, EqualityLiteral)
+                    chosen = [clause[i] for i in group]
+                    found = _unifier(program, chosen)  # type: ignore[arg-type]
+                    if found is not None:
+                        candidates.append((group, *found))
+        for local, substitution, kept in candidates:
+            rest = [
+                _substitute(lit, substitution) for i, lit in enumerate(clause) if i not in local
             ]
-            estimate = plan.estimate / float(np.prod(sizes)) if sizes else plan.estimate
+            sub = FormulaProgram(
+                tuple(program.variables[v] for v in kept),
+                tuple(program.variable_sizes[v] for v in kept),
+                (tuple(rest),),
+                always_true=False,
+            )
             columns = tuple(first + i for i in local)
-            out.append(_Pattern(k, columns, local == (0,), sub, plan, estimate))
+            plan = plan_clause(sub, 0, sets)
+            out.append(_Pattern(k, columns, local == (0,), sub, plan, substitution))
         first += len(clause)
     return out
 
@@ -229,7 +274,7 @@ def _job_patterns(job: TemplateJob, sets: AtomSets) -> list[_Pattern]:
 
 
 def _job_work(job: TemplateJob, patterns: list[_Pattern]) -> int:
-    return round(sum(p.estimate for p in patterns) * max(job.program.literal_count, 1))
+    return round(sum(p.plan.estimate for p in patterns) * max(job.program.literal_count, 1))
 
 
 def streamed_flips(
@@ -271,7 +316,9 @@ def streamed_flips(
             for binding in enumerate_clause(
                 pattern.program, pattern.plan, sets, world.values, chunk
             ):
-                found = _chunk_flips(job, pattern, binding, world.values, expanded, pinned)
+                found = _chunk_flips(
+                    job, pattern, pattern.bindings(binding), world.values, expanded, pinned
+                )
                 parts.append(found)
                 held += len(found[0])
                 if held > chunk_literals:  # sum what is held: memory follows the output

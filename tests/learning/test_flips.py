@@ -1,0 +1,203 @@
+"""The streamed PLL flip deltas (mlncla.learning.flips) against the in-memory network twin:
+the same Delta, objective, gradient and learned weights; limits and errors."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from mlncla.errors import GroundingLimitError, HardConstraintError, MlnclaError
+from mlncla.learning import learn_weights
+from mlncla.learning.data import training_worlds
+from mlncla.learning.flips import streamed_flips, streamed_work
+from mlncla.learning.flips_reference import flip_pieces, reference_flips
+from mlncla.learning.pll import PseudoLikelihood
+from mlncla.model import Evidence
+from mlncla.model.mln import MLN
+from mlncla.syntax import parse_database, parse_mln
+from tests.random_models import model_text
+
+SETTINGS = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+
+# Literals of one predicate and sign that can ground to one atom (with constants too),
+# three variables, multi-clause formulas, equalities, a hard formula and '+' templates.
+RELATIONAL = """\
+t = {A, B, C}
+c = {X, Y}
+P(t)
+Q(t, c)
+R(t, t)
+1 R(x, y) ^ R(x, z) => P(y) v P(z) v x = z
+0.5 R(x, y) ^ R(y, z) => R(x, z)
+-1 R(x, A) ^ R(x, y) ^ R(y, x) => P(x)
+2 P(x) <=> (Q(x, X) v R(x, x))
+1 Q(x, +k) ^ R(x, y) => Q(y, +k)
+0.3 !P(x) v !P(y) v !R(x, y) v !R(y, x)
+R(x, y) => R(y, x).
+"""
+BLOCKS = """\
+t = {A, B, C}
+s = {L, M, N}
+Shape(t, s!)
+Near(t, t)
+Big(t)
+1 Shape(x, +v) ^ Near(x, y) => Big(y)
+1 Near(x, y) ^ Near(y, z) => Near(x, z)
+0.5 Shape(x, L) => Big(x)
+"""
+
+
+def _random_world(mln: MLN, seed: int) -> Evidence:
+    rng = np.random.default_rng(seed)
+    lines = []
+    for decl in mln.signature.predicates:
+        pools = [mln.signature.domain(d).constants or ("A", "B") for d in decl.domains]
+        if decl.block is not None:  # one true value per block
+            others = [p for i, p in enumerate(pools) if i != decl.block]
+            for args in itertools.product(*others):
+                chosen = list(args)
+                chosen.insert(decl.block, str(rng.choice(pools[decl.block])))
+                lines.append(f"{decl.name}({', '.join(chosen)})")
+            continue
+        for args in itertools.product(*pools):
+            if rng.random() < rng.choice([0.2, 0.5, 0.8]):
+                lines.append(f"{decl.name}({', '.join(args)})")
+    return training_worlds(mln, [parse_database("\n".join(lines) + "\n")])[0]
+
+
+def _table(pieces) -> dict[tuple[int, int], float]:  # type: ignore[no-untyped-def]
+    table: dict[tuple[int, int], float] = {}
+    for atoms, formulas, deltas in pieces:
+        for a, f, d in zip(atoms.tolist(), formulas.tolist(), deltas.tolist(), strict=True):
+            table[(a, f)] = table.get((a, f), 0.0) + d
+    return {k: v for k, v in table.items() if v != 0.0}
+
+
+def _compare(model: str, seed: int, chunk_literals: int) -> None:
+    mln = parse_mln(model)
+    world = _random_world(mln, seed)
+    mln = mln.with_signature(world.signature)
+    try:
+        expected = reference_flips(mln, world)
+    except HardConstraintError as error:
+        with pytest.raises(HardConstraintError) as raised:
+            streamed_flips(mln, world, max_literals=10**9, chunk_literals=chunk_literals)
+        assert raised.value.span == error.span
+        assert raised.value.message.split("'")[1] == error.message.split("'")[1]
+        return
+    pieces, pinned = streamed_flips(mln, world, max_literals=10**9, chunk_literals=chunk_literals)
+    assert _table(pieces) == _table([expected[:3]])
+    np.testing.assert_array_equal(pinned, expected[3])
+    piecewise, pinned_piecewise = flip_pieces(mln, world)
+    assert _table(piecewise) == _table(pieces)
+    np.testing.assert_array_equal(pinned_piecewise, pinned)
+
+
+@SETTINGS
+@given(
+    model=st.one_of(model_text(allow_hard=True), st.just(RELATIONAL), st.just(BLOCKS)),
+    seed=st.integers(0, 2**16),
+    chunk_literals=st.sampled_from([1, 7, 4_000_000]),
+)
+def test_streamed_flip_deltas_equal_the_network_twin(
+    model: str, seed: int, chunk_literals: int
+) -> None:
+    _compare(model, seed, chunk_literals)
+
+
+@pytest.mark.parametrize("model", [RELATIONAL, BLOCKS])
+@pytest.mark.parametrize("weighting", ["predicate", "none"])
+def test_objective_gradient_and_hessian_equal_the_twin(model: str, weighting: str) -> None:
+    mln = parse_mln(model.replace("R(x, y) => R(y, x).", "1 R(x, y) => R(y, x)"))
+    worlds = [_random_world(mln, seed) for seed in (3, 4)]
+    mln = mln.with_signature(worlds[0].signature)
+    streamed, network = (
+        PseudoLikelihood.from_worlds(mln, worlds, weighting=weighting, flips=flips)
+        for flips in ("streamed", "network")
+    )
+    w = np.random.default_rng(0).normal(0, 1.5, len(mln))
+    v = np.random.default_rng(1).normal(size=len(mln))
+    value, gradient = streamed.value_and_gradient(w)
+    twin_value, twin_gradient = network.value_and_gradient(w)
+    assert value == pytest.approx(twin_value, abs=1e-9)
+    np.testing.assert_allclose(gradient, twin_gradient, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(
+        streamed.hessian_vector(w, v), network.hessian_vector(w, v), rtol=0, atol=1e-9
+    )
+    assert (streamed.group_starts is None) == (network.group_starts is None)
+
+
+@pytest.mark.parametrize("model", [RELATIONAL.replace("R(x, y) => R(y, x).", ""), BLOCKS])
+def test_learned_weights_equal_the_twin(model: str) -> None:
+    mln = parse_mln(model)
+    world = _random_world(mln, 11)
+    text = "\n".join(
+        f"{'!' if world.values[a] == 0 else ''}{world.index.format_atom(a)}"
+        for a in range(world.index.size)
+    )
+    database = parse_database(text + "\n")
+    learned = [
+        learn_weights(mln, [database], method="generative", pll_flips=flips).mln.weights
+        for flips in ("streamed", "network")
+    ]
+    np.testing.assert_allclose(learned[0], learned[1], rtol=0, atol=1e-9)
+    assert np.all(np.isfinite(learned[0]))
+
+
+# A transitive clause over 600 people: 216 million bindings (648 million literals), the
+# network path refuses it, but with 900 true Knows atoms only the bindings that touch one
+# of them can change by a flip.
+PEOPLE = 600
+
+
+def _sparse_relation() -> tuple[MLN, Evidence]:
+    people = ", ".join(f"P{i}" for i in range(PEOPLE))
+    mln = parse_mln(f"p = {{{people}}}\nKnows(p, p)\n1 Knows(x, y) ^ Knows(y, z) => Knows(x, z)\n")
+    rng = np.random.default_rng(0)
+    pairs = {(int(a), int(b)) for a, b in rng.integers(0, PEOPLE, size=(900, 2))}
+    database = parse_database("".join(f"Knows(P{a}, P{b})\n" for a, b in sorted(pairs)))
+    world = training_worlds(mln, [database])[0]
+    return mln.with_signature(world.signature), world
+
+
+def test_the_streamed_path_evaluates_only_groundings_a_flip_can_change() -> None:
+    mln, world = _sparse_relation()
+    with pytest.raises(GroundingLimitError, match="above the limit"):
+        flip_pieces(mln, world)
+    work = streamed_work(mln, world)
+    assert work < 10_000_000  # against 648 million literals for every binding
+    pll = PseudoLikelihood.from_worlds(mln, [world], weighting="none")
+    # every Knows atom's flip changes the count of the groundings it closes or opens
+    assert pll.delta.shape == (PEOPLE * PEOPLE, 1)
+    value, gradient = pll.value_and_gradient(np.zeros(1))
+    assert value == pytest.approx(-PEOPLE * PEOPLE * np.log(2.0), rel=1e-12)
+    assert np.isfinite(gradient).all()
+
+
+def test_a_request_above_the_limit_is_refused_with_the_limit_and_the_option() -> None:
+    mln, world = _sparse_relation()
+    with pytest.raises(GroundingLimitError) as raised:
+        PseudoLikelihood.from_worlds(mln, [world], max_literals=1000)
+    message = str(raised.value)
+    assert "generative learning would evaluate about" in message
+    assert "above the limit of 1,000" in message
+    assert "formula template 1" in message
+    assert "max_ground_literals" in message and "--max-ground-literals" in message
+
+
+def test_unknown_flips_lists_the_valid_ones() -> None:
+    mln, world = _sparse_relation()
+    with pytest.raises(MlnclaError, match="unknown PLL flips 'memory' \\(valid: streamed, network"):
+        PseudoLikelihood.from_worlds(mln, [world], flips="memory")
+
+
+def test_a_violated_hard_formula_is_named_by_the_streamed_path() -> None:
+    mln = parse_mln("t = {A, B}\nR(t, t)\nR(x, y) => R(y, x).\n")
+    world = training_worlds(mln, [parse_database("R(A, B)\n")])[0]
+    mln = mln.with_signature(world.signature)
+    with pytest.raises(HardConstraintError, match="violates the hard formula 'R\\(x, y\\) =>"):
+        streamed_flips(mln, world, max_literals=10**6, chunk_literals=100)
