@@ -201,3 +201,26 @@ def test_a_violated_hard_formula_is_named_by_the_streamed_path() -> None:
     mln = mln.with_signature(world.signature)
     with pytest.raises(HardConstraintError, match="violates the hard formula 'R\\(x, y\\) =>"):
         streamed_flips(mln, world, max_literals=10**6, chunk_literals=100)
+
+
+@pytest.mark.parametrize("model", [RELATIONAL.replace("R(x, y) => R(y, x).", ""), BLOCKS])
+def test_merged_rows_give_the_same_objective(model: str) -> None:
+    mln = parse_mln(model)
+    worlds = [_random_world(mln, seed) for seed in (5, 6)]
+    mln = mln.with_signature(worlds[0].signature)
+    pll = PseudoLikelihood.from_worlds(mln, worlds)
+    merged = pll.merged()
+    if pll.group_starts is not None:  # blocks: rows are grouped, left as they are
+        assert merged is pll
+        return
+    assert merged.delta.shape[0] < pll.delta.shape[0]
+    assert merged.atom_weight.sum() == pytest.approx(pll.atom_weight.sum(), rel=1e-12)
+    w = np.random.default_rng(2).normal(0, 1.5, len(mln))
+    v = np.random.default_rng(3).normal(size=len(mln))
+    value, gradient = merged.value_and_gradient(w)
+    twin_value, twin_gradient = pll.value_and_gradient(w)
+    assert value == pytest.approx(twin_value, abs=1e-9)
+    np.testing.assert_allclose(gradient, twin_gradient, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(merged.hessian_vector(w, v), pll.hessian_vector(w, v), atol=1e-9)
+    np.testing.assert_allclose(merged.hessian_matrix(w), pll.hessian_matrix(w), atol=1e-9)
+    np.testing.assert_allclose(merged.hessian_diagonal(w), pll.hessian_diagonal(w), atol=1e-9)

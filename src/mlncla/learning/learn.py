@@ -304,7 +304,7 @@ def _learn(
     else:
         objective = PseudoLikelihood.from_worlds(
             expanded, worlds, predicates=query or None, **options.pll_keywords
-        )
+        ).merged()
     if optimizer == "lbfgs" and np.isnan(objective.value_and_gradient(expanded.weights)[0]):
         raise MlnclaError(
             "lbfgs needs objective values, which sampled (MC-SAT) components do not give",

@@ -120,6 +120,38 @@ def _csr(pieces: Pieces, shape: tuple[int, int]) -> csr_matrix:
     return matrix
 
 
+def _merge_rows(
+    delta: csr_matrix, weight: NDArray[np.float64]
+) -> tuple[csr_matrix, NDArray[np.float64]]:
+    """The distinct rows of ``delta`` (CSR, canonical) and the summed weight of each."""
+    delta = delta.tocsr()
+    delta.sum_duplicates()
+    data = delta.data
+    largest = float(np.abs(data).max(initial=0.0))
+    if largest >= 2**20 or not np.array_equal(data, np.round(data)):
+        return delta, weight  # deltas are small integers; anything else is left alone
+    span = 2 * int(largest) + 1
+    code = delta.indices.astype(np.int64) * span + (data.astype(np.int64) + span // 2)
+    counts = np.diff(delta.indptr)
+    inverse = np.empty(delta.shape[0], dtype=np.int64)
+    representative = []
+    found = 0
+    for k in np.unique(counts):
+        rows = np.flatnonzero(counts == k)
+        if k == 0:  # every empty row is the same row
+            first, owner = rows[:1], np.zeros(len(rows), dtype=np.int64)
+        else:
+            table = code[delta.indptr[rows][:, None] + np.arange(k)]
+            _, index, owner = np.unique(table, axis=0, return_index=True, return_inverse=True)
+            first = rows[index]
+        inverse[rows] = found + owner.ravel()
+        representative.append(first)
+        found += len(first)
+    rows = np.concatenate(representative) if representative else np.zeros(0, np.int64)
+    merged = np.bincount(inverse, weights=weight, minlength=found).astype(np.float64)
+    return delta[rows], merged
+
+
 @dataclass(frozen=True, eq=False)
 class PseudoLikelihood:
     """The (weighted) PLL objective; with ``!`` blocks its rows are grouped (see
@@ -228,6 +260,20 @@ class PseudoLikelihood:
         offsets = np.cumsum([0] + [m.shape[0] for m in matrices[:-1]])
         group_starts = np.concatenate([s + o for s, o in zip(starts, offsets, strict=True)])
         return cls(delta, np.concatenate(weights), group_starts.astype(np.int64))
+
+    def merged(self) -> PseudoLikelihood:
+        """The same objective with identical rows of Delta merged into one, weighted by the
+        sum of their weights (with ``!`` blocks: unchanged).
+
+        The value, gradient and Hessian are sums over rows of a row's weight times a
+        function of the row alone, so merging is exact (up to the order of summation). An
+        atom's row is its pattern of flip deltas, and the atoms of a relational model share
+        few patterns: most of a predicate's atoms are false and touch the same groundings.
+        """
+        if self.group_starts is not None:
+            return self
+        delta, weight = _merge_rows(self.delta, self.atom_weight)
+        return PseudoLikelihood(delta, weight)
 
     def value_and_gradient(self, w: NDArray[np.float64]) -> tuple[float, NDArray[np.float64]]:
         """The (weighted) pseudo-log-likelihood at ``w`` and its gradient."""
