@@ -25,6 +25,7 @@ import argparse
 import json
 import os
 import resource
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -119,12 +120,33 @@ def _twins(python: str, model: Path, evidence: Path, folder: Path, limit: int) -
     return rows
 
 
+def _medians(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Per case, the median CPU, wall and peak memory of its runs."""
+    out = []
+    for case in dict.fromkeys(r["case"] for r in rows):
+        runs = [r for r in rows if r["case"] == case]
+        out.append(
+            {
+                "case": f"{case}, median of {len(runs)}",
+                **{
+                    key: statistics.median(r[key] for r in runs)
+                    for key in ("cpu_s", "wall_s", "peak_mib", "load_average")
+                },
+                "exit_statuses": sorted({r["exit_status"] for r in runs}),
+            }
+        )
+    return out
+
+
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--shape", choices=sorted(SHAPES), default="uwcse")
     parser.add_argument("--limit-gib", type=float, default=8.0, help="address-space cap")
     parser.add_argument("--base-python", help="also run this installation, in turn")
     parser.add_argument("--repeats", type=int, default=1)
+    parser.add_argument(
+        "--no-twins", dest="twins", action="store_false", help="small: skip the twin comparison"
+    )
     options = parser.parse_args()
     os.environ.pop("PYTHONDONTWRITEBYTECODE", None)
     shape = SHAPES[options.shape]
@@ -155,12 +177,13 @@ def main() -> None:
             learned[1]["max_abs_weight_difference_to_base"] = max(
                 abs(first[f] - second[f]) for f in first
             )
-        if options.shape == "small":
+        if options.shape == "small" and options.twins:
             twins = _twins(sys.executable, model, evidence, folder, limit)
             if all(t["exit_status"] == 0 for t in twins):
                 pairs = zip(twins[0]["weights"], twins[1]["weights"], strict=True)
                 twins[0]["max_abs_weight_difference"] = max(abs(a - b) for a, b in pairs)
             rows += [{**common, **t} for t in twins]
+    rows += _medians(rows)
     for row in rows:
         shown = {k: v for k, v in row.items() if k not in ("shape", "weights", "command")}
         print({k: round(v, 3) if isinstance(v, float) else v for k, v in shown.items()})

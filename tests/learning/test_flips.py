@@ -224,3 +224,11 @@ def test_merged_rows_give_the_same_objective(model: str) -> None:
     np.testing.assert_allclose(merged.hessian_vector(w, v), pll.hessian_vector(w, v), atol=1e-9)
     np.testing.assert_allclose(merged.hessian_matrix(w), pll.hessian_matrix(w), atol=1e-9)
     np.testing.assert_allclose(merged.hessian_diagonal(w), pll.hessian_diagonal(w), atol=1e-9)
+
+
+def test_an_existential_over_many_constants_is_not_split_into_its_subsets() -> None:
+    # EXIST y R(x, y) expands to one clause of 30 R literals with 30 different constants:
+    # no two can be one atom, so only single literals are patterns (not 2^30 subsets)
+    constants = ", ".join(f"C{i}" for i in range(30))
+    model = f"t = {{{constants}}}\nP(t)\nR(t, t)\n1 P(x) => EXIST y R(x, y)\n0.5 R(x, y) => P(x)\n"
+    _compare(model, seed=7, chunk_literals=4_000_000)

@@ -11,18 +11,20 @@ the weights: those groundings (nearly all of a relational model's) are never enu
 
 For clause C_k, let P be the exact set of its literals that are true in a binding; P is
 either empty, one literal j, or several literals of one predicate and sign that ground to
-the same atom (their arguments are then equal: the equalities E_P). The bindings with
-that true set lie in
+the same atom (so their arguments unify, with most general unifier theta_P). The bindings
+with that true set lie in
 
-    S_{k,j} = N(C_k \\ {j}),        S_{k,P} = N((C_k \\ P) v !E_P)
+    S_{k,j} = N(C_k \\ {j}),        S_{k,P} = N((C_k \\ P) theta_P)
 
 where N(C) are the bindings that leave C unsatisfied, enumerated by the join of
 :mod:`mlncla.grounding.join` against the training world as evidence (the sparse true atoms
-of the negated literals drive it). Every binding is kept once: for the first clause whose
-true literals lie on one ground literal, in the set of exactly its true literals (no true
-literal: the set of the clause's first literal). Each chunk of kept bindings is evaluated
-with each of its atoms flipped, as :func:`mlncla.learning.flips_reference.network_flips`
-does on a whole network. Memory is a chunk of bindings plus the non-zero deltas.
+of the negated literals drive it; a unified variable is not enumerated at all). Every
+binding is kept once: for the first clause whose true literals lie on one ground literal,
+in the set of exactly its true literals (no true literal: the set of the clause's first
+literal). Each chunk of kept bindings is evaluated with each of its atoms flipped, as
+:func:`mlncla.learning.flips_reference.network_flips` does on a whole network. Memory is a
+chunk of bindings plus the non-zero deltas (summed per atom and formula as they come);
+work follows the candidate bindings, which the limit counts before anything is enumerated.
 """
 
 from __future__ import annotations
@@ -42,7 +44,7 @@ from mlncla.learning.flips_reference import Pieces, violated
 from mlncla.model.evidence import Evidence
 from mlncla.model.mln import MLN
 
-__all__ = ["streamed_flips"]
+__all__ = ["streamed_flips", "streamed_work"]
 
 Literal = AtomLiteral | EqualityLiteral
 Entries = tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.float64]]
@@ -74,10 +76,13 @@ class _Pattern:
 
 
 def _unifier(
-    program: FormulaProgram, literals: list[AtomLiteral]
+    program: FormulaProgram, chosen: list[Literal]
 ) -> tuple[Substitution, list[int]] | None:
     """The most general substitution under which the literals ground to one atom, and
     the program's variables that stay (None if they never can: two different constants)."""
+    literals = [lit for lit in chosen if isinstance(lit, AtomLiteral)]
+    if len(literals) != len(chosen):
+        raise AssertionError("only atom literals are unified")
     parent = list(range(len(program.variables)))
     constant: dict[int, int] = {}
 
@@ -134,6 +139,33 @@ def _substitute(lit: Literal, substitution: Substitution) -> Literal:
     return EqualityLiteral(left[0], left[1], right[0], right[1], lit.positive)
 
 
+def _groups(
+    program: FormulaProgram, clause: tuple[Literal, ...], members: list[int]
+) -> list[tuple[int, ...]]:
+    """The sets of at least two ``members`` (literals of one predicate and sign) that are
+    pairwise unifiable: grown one literal at a time, so that the literals an existential
+    expands to (``R(x, A) v R(x, B) v ...``, never one atom) cost their pairs, not their
+    subsets."""
+    pairs = {
+        (a, b)
+        for a, b in itertools.combinations(members, 2)
+        if _unifier(program, [clause[a], clause[b]]) is not None
+    }
+    out: list[tuple[int, ...]] = []
+
+    def grow(group: tuple[int, ...], after: int) -> None:
+        for position in range(after, len(members)):
+            other = members[position]
+            if all((i, other) in pairs for i in group):
+                bigger = (*group, other)
+                if len(bigger) >= 2:
+                    out.append(bigger)
+                grow(bigger, position + 1)
+
+    grow((), 0)
+    return out
+
+
 def _patterns(program: FormulaProgram, sets: AtomSets) -> list[_Pattern]:
     """Every (clause, true set) the enumeration visits, with its sub-clause planned."""
     out = []
@@ -149,12 +181,10 @@ def _patterns(program: FormulaProgram, sets: AtomSets) -> list[_Pattern]:
             if isinstance(lit, AtomLiteral):
                 classes.setdefault((lit.predicate, lit.positive), []).append(i)
         for members in classes.values():
-            for size in range(2, len(members) + 1):
-                for group in itertools.combinations(members, size):
-                    chosen = [clause[i] for i in group]
-                    found = _unifier(program, chosen)  # type: ignore[arg-type]
-                    if found is not None:
-                        candidates.append((group, *found))
+            for group in _groups(program, clause, members):
+                found = _unifier(program, [clause[i] for i in group])
+                if found is not None:
+                    candidates.append((group, *found))
         for local, substitution, kept in candidates:
             rest = [
                 _substitute(lit, substitution) for i, lit in enumerate(clause) if i not in local
