@@ -89,14 +89,43 @@ def flip_deltas(
     return _flip_deltas(mln, world)
 
 
+def _coalesced(pieces: Pieces, size: int) -> Pieces:
+    """The pieces in order, runs of consecutive pieces smaller than ``size`` joined (taken
+    out of ``pieces``, so that a joined piece's parts are freed)."""
+    out: Pieces = []
+    run: Pieces = []
+    while pieces:
+        piece = pieces.pop(0)
+        if len(piece[0]) >= size:
+            out.append(piece)
+            continue
+        run.append(piece)
+        if sum(len(p[0]) for p in run) >= size:
+            out.append(_joined(run))
+            run = []
+    if run:
+        out.append(_joined(run))
+    return out
+
+
+def _joined(run: Pieces) -> tuple[NDArray[np.int32], NDArray[np.int32], NDArray[np.float32]]:
+    if len(run) == 1:
+        return run[0]
+    joined = tuple(np.concatenate([p[k] for p in run]) for k in range(3))
+    return joined[0], joined[1], joined[2]
+
+
 def _csr(pieces: Pieces, shape: tuple[int, int]) -> csr_matrix:
     """One CSR matrix of the (row, column, value) pieces; entries of one (row, column)
     are summed (an atom's delta for a formula adds over the formula's groundings).
 
     Built by a counting sort straight into the CSR arrays, each piece freed once placed,
-    so the peak is the matrix and the pieces, with no concatenated copy in between.
+    so the peak is the matrix and the pieces, with no concatenated copy in between. Small
+    pieces are joined first (each pass costs the number of rows, and there are many
+    small ones): the copies stay below a quarter of the rows.
     """
     n_rows = shape[0]
+    pieces = _coalesced(pieces, max(1, n_rows // 4))
     counts = np.zeros(n_rows, dtype=np.int64)
     for row, _, _ in pieces:
         counts += np.bincount(row, minlength=n_rows)
@@ -132,6 +161,7 @@ def _merge_rows(
         return delta, weight  # deltas are small integers; anything else is left alone
     span = 2 * int(largest) + 1
     code = delta.indices.astype(np.int64) * span + (data.astype(np.int64) + span // 2)
+    base = delta.shape[1] * span  # codes are below it
     counts = np.diff(delta.indptr)
     inverse = np.empty(delta.shape[0], dtype=np.int64)
     representative = []
@@ -142,6 +172,8 @@ def _merge_rows(
             first, owner = rows[:1], np.zeros(len(rows), dtype=np.int64)
         else:
             table = code[delta.indptr[rows][:, None] + np.arange(k)]
+            if base**k < 2**62:  # one integer per row: a flat sort, not a row-wise one
+                table = table @ (base ** np.arange(k - 1, -1, -1, dtype=np.int64))
             _, index, owner = np.unique(table, axis=0, return_index=True, return_inverse=True)
             first = rows[index]
         inverse[rows] = found + owner.ravel()
