@@ -232,3 +232,44 @@ def test_an_existential_over_many_constants_is_not_split_into_its_subsets() -> N
     constants = ", ".join(f"C{i}" for i in range(30))
     model = f"t = {{{constants}}}\nP(t)\nR(t, t)\n1 P(x) => EXIST y R(x, y)\n0.5 R(x, y) => P(x)\n"
     _compare(model, seed=7, chunk_literals=4_000_000)
+
+
+@pytest.mark.parametrize("columns", [5, 10**6])  # one integer key per row, or row-wise
+def test_merge_rows_equals_a_dictionary_of_rows(columns: int) -> None:
+    from scipy.sparse import csr_matrix
+
+    from mlncla.learning.pll import _merge_rows
+
+    rng = np.random.default_rng(0)
+
+    def pattern(k: int) -> list[tuple[int, float]]:
+        return sorted(
+            {int(c): float(rng.integers(-3, 4) or 1) for c in rng.integers(0, columns, k)}.items()
+        )
+
+    patterns = [pattern(int(k)) for k in rng.integers(0, 5, 12)]
+    chosen = rng.integers(0, len(patterns), 200)
+    rows = [dict(patterns[i]) for i in chosen]
+    rows = [{c: float(rng.integers(-3, 4) or 1) for c in r} if i % 7 == 0 else r
+            for i, r in enumerate(rows)]  # fmt: skip
+    weight = rng.random(len(rows))
+    entries = [(r, c, v) for r, row in enumerate(rows) for c, v in row.items()]
+    delta = csr_matrix(
+        ([e[2] for e in entries], ([e[0] for e in entries], [e[1] for e in entries])),
+        shape=(len(rows), columns),
+    )
+    merged, merged_weight = _merge_rows(delta, weight)
+    expected: dict[tuple[tuple[int, float], ...], float] = {}
+    for row, w in zip(rows, weight, strict=True):
+        key = tuple(sorted(row.items()))
+        expected[key] = expected.get(key, 0.0) + w
+    found = {}
+    for r in range(merged.shape[0]):
+        start, stop = merged.indptr[r], merged.indptr[r + 1]
+        columns_of, values_of = merged.indices[start:stop], merged.data[start:stop]
+        key = tuple(zip(columns_of.tolist(), values_of.tolist(), strict=True))
+        assert key not in found
+        found[key] = merged_weight[r]
+    assert found.keys() == expected.keys()
+    for key, w in expected.items():
+        assert found[key] == pytest.approx(w, rel=1e-12)
