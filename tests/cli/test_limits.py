@@ -72,6 +72,20 @@ def test_max_ground_atoms_is_an_option_of_learn(
     assert main([*args, "--max-ground-atoms", "4"]) == 0
 
 
+def test_max_ground_literals_bounds_generative_learning(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # one binding per clause pattern can change by a flip: 2 bindings x 2 literals
+    model = _write(tmp_path, "small.mln", SMALL)
+    train = _write(tmp_path, "train.db", "S(A)\nC(A)\n!S(B)\n!C(B)\n")
+    args = ["learn", str(model), "-t", str(train), "-g"]
+    assert main([*args, "--max-ground-literals", "3"]) == 1
+    err = capsys.readouterr().err
+    assert "generative learning would evaluate about 4 ground literals" in err
+    assert "above the limit of 3" in err and "--max-ground-literals" in err
+    assert main([*args, "--max-ground-literals", "4"]) == 0
+
+
 def test_max_ground_atoms_is_an_option_of_kb_query(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:

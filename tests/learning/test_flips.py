@@ -273,3 +273,24 @@ def test_merge_rows_equals_a_dictionary_of_rows(columns: int) -> None:
     assert found.keys() == expected.keys()
     for key, w in expected.items():
         assert found[key] == pytest.approx(w, rel=1e-12)
+
+
+def test_the_streaming_options_are_validated() -> None:
+    from mlncla.learning.options import LearningOptions
+    from mlncla.options import OptionError
+
+    with pytest.raises(OptionError, match=r"LearningOptions\.pll_flips must be one of 'streamed'"):
+        LearningOptions(pll_flips="memory")
+    with pytest.raises(
+        OptionError, match=r"LearningOptions\.max_ground_literals must be an integer >= 1, got 0"
+    ):
+        LearningOptions(max_ground_literals=0)
+    with pytest.raises(OptionError, match=r"LearningOptions\.chunk_literals must be an integer"):
+        LearningOptions(chunk_literals=-5)
+    keywords = LearningOptions(max_ground_literals=9, chunk_literals=3).pll_keywords
+    assert keywords == {
+        "weighting": "predicate",
+        "flips": "streamed",
+        "max_literals": 9,
+        "chunk_literals": 3,
+    }
