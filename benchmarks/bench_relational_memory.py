@@ -2,7 +2,7 @@
 
     python benchmarks/bench_relational_memory.py            # writes results/relational_memory.json
     python benchmarks/bench_relational_memory.py --shape small
-    python benchmarks/bench_relational_memory.py --base-python ../main/.venv/bin/python
+    python benchmarks/bench_relational_memory.py --paired /path/to/previous/src --repeats 5
 
 The dataset is :mod:`relational_data`'s (``--shape uwcse``, its :class:`~relational_data.Shape`
 defaults: 1,295 constants, 22 predicates, 41 clauses of up to three variables). ``mlncla learn
@@ -11,12 +11,13 @@ defaults: 1,295 constants, 22 predicates, 41 clauses of up to three variables). 
 would need more fails with an out-of-memory error instead of taking the machine down, and is
 reported as such. The target is 1 GiB.
 
-``--shape small`` (:data:`SMALL`, 232 constants) fits in memory both ways: it learns with the
+``--shape small`` (:data:`SMALL`, 252 constants) fits in memory both ways: it learns with the
 streamed flip deltas (the default) and with the in-memory network twin
 (``LearningOptions(pll_flips="network")``), each in its own child, and reports the largest
-difference of the learned weights. ``--base-python`` runs the same command with another
-installation (the previous commit) in turn with this one, ``--repeats`` times, for paired
-figures (that installation's learning options are its defaults).
+difference of the learned weights. ``--paired SRC`` runs the same command with the
+previous commit's ``src`` folder on ``PYTHONPATH`` (same interpreter and packages) in turn
+with this one, ``--repeats`` times, for paired figures (its learning options are its
+defaults).
 """
 
 from __future__ import annotations
@@ -83,12 +84,12 @@ def _run(command: list[str], limit_bytes: int, env: dict[str, str] | None = None
 
 
 def _learn(
-    python: str, model: Path, evidence: Path, out: Path, limit: int, base: bool
+    source: str | None, model: Path, evidence: Path, out: Path, limit: int
 ) -> dict[str, Any]:
-    command = [python, "-m", "mlncla", "learn", str(model), "-t", str(evidence), "-g",
+    command = [sys.executable, "-m", "mlncla", "learn", str(model), "-t", str(evidence), "-g",
                "-o", str(out)]  # fmt: skip
-    # the other installation's tree is only read: no bytecode written into it
-    env = {"PYTHONDONTWRITEBYTECODE": "1"} if base else None
+    # the previous commit's tree is only read: no bytecode written into it
+    env = {"PYTHONPATH": source, "PYTHONDONTWRITEBYTECODE": "1"} if source else None
     row = {"command": " ".join(command), **_run(command, limit, env)}
     if row["exit_status"] == 0:
         row["weights"] = _weights(out)
@@ -142,7 +143,7 @@ def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--shape", choices=sorted(SHAPES), default="uwcse")
     parser.add_argument("--limit-gib", type=float, default=8.0, help="address-space cap")
-    parser.add_argument("--base-python", help="also run this installation, in turn")
+    parser.add_argument("--paired", metavar="SRC", help="also run this src folder, in turn")
     parser.add_argument("--repeats", type=int, default=1)
     parser.add_argument(
         "--no-twins", dest="twins", action="store_false", help="small: skip the twin comparison"
@@ -151,9 +152,9 @@ def main() -> None:
     os.environ.pop("PYTHONDONTWRITEBYTECODE", None)
     shape = SHAPES[options.shape]
     limit = int(options.limit_gib * 2**30)
-    installations = [("this", sys.executable)]
-    if options.base_python:
-        installations.insert(0, ("base", options.base_python))
+    installations: list[tuple[str, str | None]] = [("this", None)]
+    if options.paired:
+        installations.insert(0, ("base", str(Path(options.paired).resolve())))
     rows: list[dict[str, Any]] = []
     with tempfile.TemporaryDirectory() as name:
         folder = Path(name)
@@ -168,8 +169,8 @@ def main() -> None:
             "evidence_lines": evidence_text.count("\n"),
         }
         for repeat in range(options.repeats):
-            for which, python in installations:
-                row = _learn(python, model, evidence, folder / "out.mln", limit, which == "base")
+            for which, source in installations:
+                row = _learn(source, model, evidence, folder / "out.mln", limit)
                 rows.append({"case": f"learn -g ({which})", "repeat": repeat, **common, **row})
         learned = [r for r in rows[-len(installations) :] if "weights" in r]
         if len(learned) == 2:  # the same formulas, learned by the two installations

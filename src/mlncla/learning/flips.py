@@ -291,7 +291,19 @@ def _summed(parts: list[Entries], n_formulas: int) -> Entries:
 
 
 def streamed_work(mln: MLN, world: Evidence) -> int:
-    """Candidate bindings x literals the streamed enumeration of ``mln`` would evaluate."""
+    """Candidate bindings x literals the streamed enumeration of ``mln`` would evaluate in
+    the fully observed ``world`` (what ``max_literals`` bounds), before anything is
+    enumerated.
+
+    Examples
+    --------
+    >>> from mlncla.learning.data import training_worlds
+    >>> from mlncla.syntax import parse_database, parse_mln
+    >>> mln = parse_mln("p = {A, B}\\nS(p)\\nC(p)\\n1.5 !S(x) v C(x)\\n")
+    >>> world = training_worlds(mln, [parse_database("S(A)\\nC(A)\\n")])[0]
+    >>> streamed_work(mln.with_signature(world.signature), world)  # x = A and x = B, 2 literals
+    4
+    """
     jobs = template_jobs(mln.with_signature(world.signature), world)
     sets = AtomSets(world.values, world.index)
     return sum(_job_work(job, _job_patterns(job, sets)) for job in jobs)
