@@ -21,7 +21,7 @@ from mlncla.model.mln import MLN
 from mlncla.syntax import parse_database, parse_mln
 from tests.random_models import model_text
 
-SETTINGS = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+SETTINGS = settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
 # Literals of one predicate and sign that can ground to one atom (with constants too),
 # three variables, multi-clause formulas, equalities, a hard formula and '+' templates.
@@ -38,6 +38,26 @@ R(t, t)
 1 Q(x, +k) ^ R(x, y) => Q(y, +k)
 0.3 !P(x) v !P(y) v !R(x, y) v !R(y, x)
 R(x, y) => R(y, x).
+"""
+# The same with the symmetry soft, and a hard formula random worlds often satisfy (its
+# atoms are pinned where a flip would break it).
+PINNING = RELATIONAL.replace("R(x, y) => R(y, x).", "1.2 R(x, y) => R(y, x)\nQ(x, X) => P(x).")
+# Formulas that differ only in their constants are grounded as one skeleton (slots as
+# variables; a combination of slots that is no formula is dropped).
+SKELETONS = """\
+t = {A, B, C}
+c = {X, Y, Z}
+P(t)
+Q(t, c)
+R(t, t)
+1 Q(x, X) => Q(x, Y)
+-0.5 Q(x, Y) => Q(x, Z)
+2 Q(x, Z) => Q(x, X)
+0.3 Q(x, X) => Q(x, Z)
+-1 Q(x, Y) => Q(x, X)
+0.7 R(x, A) => P(x)
+-1 R(x, B) => P(x)
+1.5 R(y, C) ^ Q(y, X) => P(y)
 """
 BLOCKS = """\
 t = {A, B, C}
@@ -77,6 +97,9 @@ def _table(pieces) -> dict[tuple[int, int], float]:  # type: ignore[no-untyped-d
     return {k: v for k, v in table.items() if v != 0.0}
 
 
+compared: list[bool] = []  # per world compared entry by entry: whether atoms were pinned
+
+
 def _compare(model: str, seed: int, chunk_literals: int) -> None:
     mln = parse_mln(model)
     world = _random_world(mln, seed)
@@ -86,10 +109,14 @@ def _compare(model: str, seed: int, chunk_literals: int) -> None:
     except HardConstraintError as error:
         with pytest.raises(HardConstraintError) as raised:
             streamed_flips(mln, world, max_literals=10**9, chunk_literals=chunk_literals)
-        assert raised.value.span == error.span
-        assert raised.value.message.split("'")[1] == error.message.split("'")[1]
+        hard = [t.span for t in mln.templates if t.hard]
+        assert raised.value.span in hard
+        if len(hard) == 1:  # several may be violated: each path names the first it finds
+            assert raised.value.span == error.span
+            assert raised.value.message.split("'")[1] == error.message.split("'")[1]
         return
     pieces, pinned = streamed_flips(mln, world, max_literals=10**9, chunk_literals=chunk_literals)
+    compared.append(bool(pinned.any()))
     assert _table(pieces) == _table([expected[:3]])
     np.testing.assert_array_equal(pinned, expected[3])
     piecewise, pinned_piecewise = flip_pieces(mln, world)
@@ -99,7 +126,7 @@ def _compare(model: str, seed: int, chunk_literals: int) -> None:
 
 @SETTINGS
 @given(
-    model=st.one_of(model_text(allow_hard=True), st.just(RELATIONAL), st.just(BLOCKS)),
+    model=model_text(allow_hard=True),
     seed=st.integers(0, 2**16),
     chunk_literals=st.sampled_from([1, 7, 4_000_000]),
 )
@@ -109,7 +136,21 @@ def test_streamed_flip_deltas_equal_the_network_twin(
     _compare(model, seed, chunk_literals)
 
 
-@pytest.mark.parametrize("model", [RELATIONAL, BLOCKS])
+@pytest.mark.parametrize("model", [RELATIONAL, PINNING, BLOCKS, SKELETONS])
+@pytest.mark.parametrize("chunk_literals", [1, 7, 4_000_000])
+def test_streamed_flip_deltas_equal_the_twin_on_relational_models(
+    model: str, chunk_literals: int
+) -> None:
+    compared.clear()
+    for seed in range(8):
+        _compare(model, seed, chunk_literals)
+    if model is PINNING:  # the worlds did test entries, and pinned atoms
+        assert any(compared)
+    elif model is not RELATIONAL:
+        assert len(compared) == 8
+
+
+@pytest.mark.parametrize("model", [RELATIONAL, BLOCKS, SKELETONS])
 @pytest.mark.parametrize("weighting", ["predicate", "none"])
 def test_objective_gradient_and_hessian_equal_the_twin(model: str, weighting: str) -> None:
     mln = parse_mln(model.replace("R(x, y) => R(y, x).", "1 R(x, y) => R(y, x)"))

@@ -158,7 +158,14 @@ PLUS_MODEL = (
 )
 def test_piecewise_flip_deltas_equal_the_whole_network_twin(model: str, seed: int) -> None:
     from mlncla.errors import HardConstraintError
-    from mlncla.learning.pll import _flip_deltas, _flip_deltas_reference
+    from mlncla.learning.flips_reference import flip_pieces
+    from mlncla.learning.pll import _flip_deltas_reference
+
+    def _flip_deltas(mln: MLN, world: Evidence):  # type: ignore[no-untyped-def]
+        pieces, pinned = flip_pieces(mln, world)
+        if not pieces:
+            return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0), pinned
+        return (*(np.concatenate([p[k] for p in pieces]) for k in range(3)), pinned)
 
     mln = parse_mln(model)
     rng = np.random.default_rng(seed)
@@ -176,9 +183,13 @@ def test_piecewise_flip_deltas_equal_the_whole_network_twin(model: str, seed: in
     except HardConstraintError as error:
         with pytest.raises(HardConstraintError) as raised:
             _flip_deltas(mln, world)
-        # the same formula, at the same place (grounding may also name the atoms)
-        assert raised.value.span == error.span
-        assert raised.value.message.split("'")[1] == error.message.split("'")[1]
+        # the same formula, at the same place (grounding may also name the atoms), when
+        # only one can be violated (else each path names the first it finds)
+        hard = [t.span for t in mln.templates if t.hard]
+        assert raised.value.span in hard
+        if len(hard) == 1:
+            assert raised.value.span == error.span
+            assert raised.value.message.split("'")[1] == error.message.split("'")[1]
         return
     found = _flip_deltas(mln, world)
     assert _summed(*found[:3]) == _summed(*expected[:3])
