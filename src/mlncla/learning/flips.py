@@ -353,7 +353,7 @@ def streamed_flips(
     for job, job_patterns in zip(jobs, patterns, strict=True):
         chunk = max(1, chunk_literals // max(job.program.literal_count, 1))
         parts: list[Entries] = []
-        held = 0
+        held, bound = 0, chunk_literals
         for pattern in job_patterns:
             for binding in enumerate_clause(
                 pattern.program, pattern.plan, sets, world.values, chunk
@@ -363,9 +363,10 @@ def streamed_flips(
                 )
                 parts.append(found)
                 held += len(found[0])
-                if held > chunk_literals:  # sum what is held: memory follows the output
+                if held > bound:  # sum what is held: memory follows the output
                     parts = [_summed(parts, len(mln))]
                     held = len(parts[0][0])
+                    bound = max(chunk_literals, 2 * held)  # each entry summed O(1) times
         if held:
             atom, formula, delta = _summed(parts, len(mln))
             # int32 ids, float32 deltas (small integers: exact) halve what the pieces hold

@@ -13,6 +13,11 @@ a_l = 1 / N_p(l), N_p being the number of ground atoms of l's predicate, so each
 predicate adds its *mean* log conditional likelihood (and the prior weighs accordingly
 more); ``weighting="none"`` gives plain PLL (a_l = 1). Atoms whose flip would make a hard
 ground formula false are certain given their blanket and drop out.
+
+Delta is built by :mod:`mlncla.learning.flips` from only the groundings one flip can change,
+streamed from the join in chunks (its twin, :mod:`mlncla.learning.flips_reference`, grounds
+every binding in memory); for learning, identical rows are then merged
+(:meth:`PseudoLikelihood.merged`).
 """
 
 from __future__ import annotations
