@@ -335,3 +335,28 @@ def test_the_streaming_options_are_validated() -> None:
         "max_literals": 9,
         "chunk_literals": 3,
     }
+
+
+def test_a_small_uw_cse_shaped_dataset_learns_the_same_weights_both_ways(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    import importlib.util
+    import sys
+    from pathlib import Path
+
+    path = Path(__file__).parents[2] / "benchmarks" / "relational_data.py"
+    spec = importlib.util.spec_from_file_location("relational_data", path)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    monkeypatch.setitem(sys.modules, spec.name, module)  # its dataclasses look it up
+    spec.loader.exec_module(module)
+    shape = module.Shape(professors=3, students=8, courses=3, titles=8, projects=2, quarters=2,
+                         years=2, areas=2)  # fmt: skip
+    model, evidence = module.relational_dataset(shape)
+    mln, database = parse_mln(model), parse_database(evidence)
+    learned = [
+        learn_weights(mln, [database], method="generative", pll_flips=flips).mln.weights
+        for flips in ("streamed", "network")
+    ]
+    np.testing.assert_allclose(learned[0], learned[1], rtol=0, atol=1e-9)
+    assert len(learned[0]) == 41 and np.all(np.isfinite(learned[0]))
