@@ -3,6 +3,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from mlncla.model import MLN
+from mlncla.model.signature import Signature
 from mlncla.syntax import format_mln, parse_mln
 
 MODEL = """
@@ -43,6 +45,47 @@ def test_new_constants_expand_into_new_formulas_and_keep_learned_weights() -> No
         else:
             assert dict(f.binding)["a"] == "Lift"
             assert w == 0.5
+
+
+def _expanded_one_by_one(mln: MLN, signature: Signature) -> MLN:
+    """``with_signature``'s twin: every template expanded again, old weights kept."""
+    old = {(f.template, f.binding): w for f, w in zip(mln.formulas, mln.weights, strict=True)}
+    fresh = MLN.from_templates(signature, mln.templates)
+    weights = [
+        old.get((f.template, f.binding), w)
+        for f, w in zip(fresh.formulas, fresh.weights, strict=True)
+    ]
+    return (
+        fresh.with_weights(weights)
+        if mln.weights_given
+        else MLN(signature, fresh.templates, fresh.formulas, weights, fresh.hard)
+    )
+
+
+@pytest.mark.parametrize(
+    "constants",
+    [{"object": ["Cup", "Horse"]}, {"affordance": ["Lift"]}, {"category": ["Toy"]}, {}],
+)
+def test_new_signature_gives_the_formulas_of_a_fresh_expansion(
+    constants: dict[str, list[str]],
+) -> None:
+    learned = parse_mln(MODEL).with_weights([1.0, 2.0, 3.0, 4.0, 5.0, 0.0])
+    for mln in (parse_mln(MODEL), learned):
+        bigger = mln.signature.with_constants(constants)
+        grown = mln.with_signature(bigger)
+        twin = _expanded_one_by_one(mln, bigger)
+        assert grown == twin and grown.signature is bigger
+        assert grown.plus_variables == (("c", "a"), (), ())
+        if not set(constants) - {"object"}:  # only objects: the same formulas
+            assert grown.formulas == mln.formulas
+
+
+def test_a_template_without_formulas_is_expanded_when_its_domain_fills() -> None:
+    mln = parse_mln("t = {}\nu = {A}\nP(t)\nQ(u)\n1 P(+x)\n2 Q(y)\n")
+    assert len(mln) == 1
+    grown = mln.with_signature(mln.signature.with_constants({"t": ["B", "C"]}))
+    assert [f.binding for f in grown.formulas] == [(("x", "B"),), (("x", "C"),), ()]
+    assert grown.weights.tolist() == [1.0, 1.0, 2.0]
 
 
 def test_with_weights_validates_and_round_trips_through_text() -> None:

@@ -81,7 +81,7 @@ def template_jobs(mln: MLN, evidence: Evidence) -> list[TemplateJob]:
                 jobs.append(_group_job(group, mln, starts, evidence))
             continue
         program = _compile(template.formula, dict(template.variable_domains), evidence, template)
-        positions = tuple(program.variables.index(v) for v in template.plus_variables)
+        positions = tuple(program.variables.index(v) for v in mln.plus_variables[t_index])
         strides = _strides(program, positions)
         count = int(np.prod([program.variable_sizes[p] for p in positions], dtype=np.int64))
         first = int(starts[t_index])

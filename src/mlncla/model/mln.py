@@ -111,7 +111,15 @@ class MLN:
     (2, (('c', 'C2'),), [1.0, 1.0])
     """
 
-    __slots__ = ("_formulas", "_hard", "_signature", "_templates", "_weights", "_weights_given")
+    __slots__ = (
+        "_formulas",
+        "_hard",
+        "_plus",
+        "_signature",
+        "_templates",
+        "_weights",
+        "_weights_given",
+    )
 
     def __init__(
         self,
@@ -138,6 +146,9 @@ class MLN:
         self._weights: NDArray[np.float64] = _readonly(w)
         self._hard: NDArray[np.bool_] = _readonly(h)
         self._weights_given = weights_given
+        # Each template's '+' variables, once asked for (see plus_variables); pickled with
+        # the model, so that a model from the model cache need not walk its formulas.
+        self._plus: tuple[tuple[str, ...], ...] | None = None
 
     # -- construction --------------------------------------------------------------------
     @classmethod
@@ -151,6 +162,19 @@ class MLN:
         A formula already present (same template and ``+`` constants) keeps its weight; a
         new combination starts at its template's weight.
         """
+        plus = self.plus_variables
+        if self._expands_alike(signature, plus):
+            # (the usual case: evidence adds objects, not affordances)
+            same = MLN(
+                signature,
+                self._templates,
+                self._formulas,
+                self._weights,
+                self._hard,
+                weights_given=self._weights_given,
+            )
+            same._plus = plus
+            return same
         previous: dict[tuple[int, tuple[tuple[str, str], ...]], int] | None = None
         by_template: list[list[int]] = [[] for _ in self._templates]
         for i, f in enumerate(self._formulas):
@@ -160,10 +184,7 @@ class MLN:
         hard: list[bool] = []
         for index, template in enumerate(self._templates):
             var_domains = dict(template.variable_domains)
-            pools = {
-                name: signature.domain(var_domains[name]).constants
-                for name in template.plus_variables
-            }
+            pools = {name: signature.domain(var_domains[name]).constants for name in plus[index]}
             if by_template[index] and self._same_pools(template, pools):
                 # Nothing new to expand (the usual case: evidence adds objects, not
                 # affordances): keep the formulas and their weights as they are.
@@ -179,8 +200,27 @@ class MLN:
                 formulas.append(MLNFormula(formula, index, binding))
                 weights.append(template.initial_weight if old is None else self._weights[old])
                 hard.append(template.hard)
-        return MLN(
+        expanded = MLN(
             signature, self._templates, formulas, weights, hard, weights_given=self._weights_given
+        )
+        expanded._plus = plus
+        return expanded
+
+    def _expands_alike(self, signature: Signature, plus: tuple[tuple[str, ...], ...]) -> bool:
+        """Whether every template has its formulas and ``signature`` gives each ``+``
+        variable the constants it has now: re-expanding would then change nothing."""
+        if any(size == 0 for size in self.template_sizes()):
+            return False
+        domains = {
+            dict(template.variable_domains)[name]
+            for template, names in zip(self._templates, plus, strict=True)
+            if names
+            for name in names
+        }
+        return all(
+            self._signature.has_domain(domain)
+            and self._signature.domain(domain).constants == signature.domain(domain).constants
+            for domain in domains
         )
 
     def _same_pools(self, template: FormulaTemplate, pools: dict[str, tuple[str, ...]]) -> bool:
@@ -203,9 +243,10 @@ class MLN:
             raise ValueError("weights of soft formulas must be finite")
         w[self._hard] = 0.0
         templates = list(self._templates)
+        plus = self.plus_variables
         for i, f in enumerate(self._formulas):
             template = templates[f.template]
-            if not f.binding and not template.hard and not template.plus_variables:
+            if not f.binding and not template.hard and not plus[f.template]:
                 templates[f.template] = FormulaTemplate(
                     template.formula,
                     float(w[i]),
@@ -213,9 +254,21 @@ class MLN:
                     template.variable_domains,
                     template.span,
                 )
-        return MLN(self._signature, templates, self._formulas, w, self._hard, weights_given=True)
+        weighted = MLN(
+            self._signature, templates, self._formulas, w, self._hard, weights_given=True
+        )
+        weighted._plus = self._plus  # the same formulas
+        return weighted
 
     # -- access --------------------------------------------------------------------------
+    @property
+    def plus_variables(self) -> tuple[tuple[str, ...], ...]:
+        """Each template's ``+`` variables (``templates[i].plus_variables``), found once
+        per model and kept by :meth:`with_signature`, :meth:`with_weights` and pickling."""
+        if self._plus is None:
+            self._plus = tuple(template.plus_variables for template in self._templates)
+        return self._plus
+
     @property
     def signature(self) -> Signature:
         """The domains and predicates the formulas are over."""
