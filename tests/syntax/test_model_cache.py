@@ -87,3 +87,47 @@ def test_a_saved_model_loads_from_the_cache_the_first_time(
         _no_parsing(patch)
         loaded = load_mln(path)
     assert format_mln(loaded) == format_mln(parse_mln(path.read_text()))
+
+
+def test_a_cached_model_keeps_its_plus_variables(cache: Path, tmp_path: Path) -> None:
+    path = tmp_path / "model.mln"
+    path.write_text(MODEL.replace("Cancer(x)", "Cancer(+x)"))
+    first = load_mln(path)
+    again = load_mln(path)  # from the cache, with what the entry kept
+    assert again._plus == (("x",),)
+    assert (
+        again.plus_variables
+        == first.plus_variables
+        == tuple(t.plus_variables for t in first.templates)
+    )
+
+
+def test_the_collector_is_paused_while_a_model_is_unpickled_and_restored(
+    cache: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import gc
+    import pickle
+
+    from mlncla.syntax import model_cache
+
+    seen = []
+
+    def load(handle: object) -> object:
+        seen.append(gc.isenabled())
+        return real_load(handle)
+
+    real_load = pickle.load
+    path = tmp_path / "model.mln"
+    path.write_text(MODEL)
+    load_mln(path)
+    monkeypatch.setattr(model_cache.pickle, "load", load)
+    assert gc.isenabled()
+    assert load_mln(path).weights.tolist() == [1.5]
+    assert seen == [False] and gc.isenabled()
+    gc.disable()  # off before: left off
+    try:
+        with model_cache.collector_paused():
+            assert not gc.isenabled()
+        assert not gc.isenabled()
+    finally:
+        gc.enable()

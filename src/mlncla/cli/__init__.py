@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import gc
 import importlib
 import os
 import sys
@@ -46,11 +47,18 @@ def _command(argv: Sequence[str]) -> str:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI; returns the exit status (0 ok, 1 bad input, 2 bad usage, 3 not
     converged under ``--strict``)."""
+    argv_given = argv
     argv = list(sys.argv[1:] if argv is None else argv)
     try:
         # (building a command's parser may already say that an optional extra is missing)
         command = _command(argv)
         parser = build_parser(command)
+        if argv_given is None:
+            # The process is this command (the console script, python -m mlncla): what
+            # the imports made lives as long as it does, so the cyclic collector need not
+            # scan it again at each of its full runs (and at exit); 4 % of the CPU of
+            # 'infer' on a cached model.
+            gc.freeze()
         if command:
             check_flags(parser, command, argv)
         args = parser.parse_args(argv)

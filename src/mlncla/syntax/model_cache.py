@@ -13,11 +13,12 @@ turn it off. A cache entry that cannot be read is ignored (and replaced).
 from __future__ import annotations
 
 import contextlib
+import gc
 import hashlib
 import logging
 import os
 import pickle
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from functools import cache
 from pathlib import Path
 
@@ -28,6 +29,7 @@ from mlncla.version import __version__
 __all__ = [
     "cached_model",
     "cached_only",
+    "collector_paused",
     "grammar_cache",
     "is_cached",
     "model_cache_dir",
@@ -89,10 +91,29 @@ def _entry(path: Path, text: str) -> Path | None:
     return folder / f"{key.hexdigest()}.pickle"
 
 
+@contextlib.contextmanager
+def collector_paused() -> Iterator[None]:
+    """Pause Python's cyclic garbage collector while a model's objects are made.
+
+    A model is tens of thousands of small objects, none of them garbage: every 700 of
+    them the collector runs, and every tenth run scans what the earlier ones kept (a
+    third of the time of unpickling a learned model). Reference counting still frees
+    what is dropped meanwhile; the collector runs again, as before, afterwards (unless
+    it was off to begin with).
+    """
+    enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if enabled:
+            gc.enable()
+
+
 def _load(entry: Path) -> MLN | None:
     if entry.is_file():
         try:
-            with entry.open("rb") as handle:
+            with entry.open("rb") as handle, collector_paused():
                 found = pickle.load(handle)
             if isinstance(found, MLN):
                 return found
@@ -140,6 +161,7 @@ def _store(folder: Path, entry: Path, mln: MLN) -> None:
     from mlncla.syntax.model_pickle import dump_model
 
     temporary: Path | None = None
+    _ = mln.plus_variables  # found now, so that the entry keeps them (each reader would walk)
     try:
         with tempfile.NamedTemporaryFile(dir=folder, suffix=".tmp", delete=False) as handle:
             temporary = Path(handle.name)
