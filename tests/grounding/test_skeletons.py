@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 
 from mlncla.grounding.skeletons import MIN_COVERAGE, SkeletonGroup, _skeleton, skeleton_groups
 from mlncla.model import MLN
-from mlncla.model.signature import Signature
+from mlncla.model.signature import PredicateDecl, Signature
 from mlncla.syntax import parse_mln
 from tests.random_models import HEADER, _well_typed, formula_text
 
@@ -76,8 +76,14 @@ def _model_of_variants(draw: st.DrawFn) -> str:
 @given(model=_model_of_variants())
 def test_groups_equal_grouping_by_the_skeleton_formulas(model: str) -> None:
     mln = parse_mln(model)
-    assert _fields(skeleton_groups(mln, mln.signature)) == _fields(
-        naive_skeleton_groups(mln, mln.signature)
+    expected = _fields(naive_skeleton_groups(mln, mln.signature))
+    assert _fields(skeleton_groups(mln, mln.signature)) == expected  # the model's shapes
+    # declarations other than the model's: the shapes are found again, against them
+    other = mln.signature.with_predicate(PredicateDecl("Z", ("t",)))
+    assert _fields(skeleton_groups(mln, other)) == expected
+    bigger = mln.signature.with_constants({"t": ["F", "G", "H"]})  # coverage falls
+    assert _fields(skeleton_groups(mln.with_signature(bigger), bigger)) == _fields(
+        naive_skeleton_groups(mln.with_signature(bigger), bigger)
     )
 
 

@@ -16,32 +16,22 @@ exactly those that are no formula of the group.
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass
 
 from mlncla.logic.formula import (
-    And,
     Atom,
     Constant,
     Equals,
-    Exists,
-    Forall,
     Formula,
-    Iff,
-    Implies,
-    Not,
-    Or,
     Term,
     Variable,
 )
 from mlncla.logic.transform import map_children
 from mlncla.model.mln import MLN
 from mlncla.model.signature import Signature
+from mlncla.model.skeletons import skeleton_shapes
 
 __all__ = ["SkeletonGroup", "skeleton_groups"]
-
-# tokens, slot domains, hard, variable domains
-_Key = tuple[tuple[object, ...], tuple[str, ...], bool, tuple[tuple[str, str], ...]]
 
 # Groups covering less than this share of their slots' product are grounded one formula
 # at a time: the product would be mostly combinations that are no formula.
@@ -98,121 +88,28 @@ def _skeleton(
     )
 
 
-def _shape(
-    formula: Formula, domains_of: Callable[[str], tuple[str, ...]]
-) -> tuple[tuple[object, ...], tuple[str, ...], tuple[str, ...]]:
-    """The formula's skeleton as a flat tuple of tokens (equal for two formulas exactly
-    when their skeletons are equal), the domain of each slot and the constant in it.
-
-    Grouping compares these tuples: hashed and compared in C, where a skeleton would be
-    hashed and compared node by node through the dataclasses' Python methods (two thirds
-    of the grouping's time for a learned model). Node kinds are written before their
-    children and n-ary nodes with their count, so the token sequence is a prefix code of
-    the tree.
-
-    Raises
-    ------
-    LookupError
-        As :func:`_skeleton`: a constant in an equality (or an undeclared predicate).
-    TypeError
-        For a node kind the walk does not know.
-    """
-    tokens: list[object] = []
-    slots: dict[tuple[str, str], int] = {}
-
-    def term(item: Term, domain: str) -> None:
-        if isinstance(item, Variable):
-            tokens.append(("+", item.name) if item.plus else item.name)
-            return
-        key = (item.name, domain)
-        slot = slots.get(key)
-        if slot is None:
-            slot = slots[key] = len(slots)
-        tokens.append(slot)
-
-    def visit(node: Formula) -> None:
-        tokens.append(type(node))
-        if isinstance(node, Atom):  # most nodes, first
-            tokens.append(node.predicate)
-            tokens.append(len(node.args))
-            for item, domain in zip(node.args, domains_of(node.predicate), strict=False):
-                term(item, domain)
-        elif isinstance(node, Implies):
-            visit(node.antecedent)
-            visit(node.consequent)
-        elif isinstance(node, Not):
-            visit(node.operand)
-        elif isinstance(node, (And, Or)):
-            tokens.append(len(node.operands))
-            for operand in node.operands:
-                visit(operand)
-        elif isinstance(node, Iff):
-            visit(node.left)
-            visit(node.right)
-        elif isinstance(node, (Exists, Forall)):
-            tokens.append(node.variables)
-            visit(node.body)
-        elif isinstance(node, Equals):
-            if isinstance(node.left, Constant) or isinstance(node.right, Constant):
-                raise LookupError("a constant in an equality")
-            for side in (node.left, node.right):
-                tokens.append(("+", side.name) if side.plus else side.name)
-        else:
-            raise TypeError(f"not a formula: {node!r}")
-
-    visit(formula)
-    return tuple(tokens), tuple(domain for _, domain in slots), tuple(name for name, _ in slots)
-
-
 def skeleton_groups(mln: MLN, signature: Signature) -> list[SkeletonGroup]:
     """Groups of at least two templates (without ``+`` variables) sharing a skeleton and
     covering at least half of their slots' product; every other template is left out."""
-    domains: dict[str, tuple[str, ...]] = {}
-
-    def domains_of(predicate: str) -> tuple[str, ...]:
-        found = domains.get(predicate)
-        if found is None:
-            found = domains[predicate] = signature.predicate(predicate).domains
-        return found
-
-    shapes: dict[_Key, list[tuple[int, tuple[str, ...]]]] = {}
-    for index, (template, plus) in enumerate(zip(mln.templates, mln.plus_variables, strict=True)):
-        if plus:
-            continue
-        try:
-            tokens, slot_domains, constants = _shape(template.formula, domains_of)
-        except (LookupError, TypeError):  # TypeError: a node kind the walk does not know
-            continue
-        if not slot_domains:
-            continue
-        key: _Key = (tokens, slot_domains, template.hard, template.variable_domains)
-        listed = shapes.get(key)
-        if listed is None:
-            listed = shapes[key] = []
-        listed.append((index, constants))
+    if signature.predicates is mln.signature.predicates or (
+        signature.predicates == mln.signature.predicates
+    ):
+        shapes = mln.skeleton_shapes  # found once per model
+    else:
+        shapes = skeleton_shapes(
+            [(t.formula, t.hard, t.variable_domains) for t in mln.templates],
+            mln.plus_variables,
+            signature,
+        )
     groups = []
-    for (_, slot_domains, _, _), listed in shapes.items():
-        # A formula written twice is two formulas of one combination: the repeats are
-        # grounded on their own.
-        members, seen = [], set()
-        for index, constants in listed:
-            if constants not in seen:
-                seen.add(constants)
-                members.append((index, constants))
+    for slot_domains, templates, constants in shapes:
         product = 1
         for domain in slot_domains:
             product *= len(signature.domain(domain))
-        if len(members) < 2 or len(members) < MIN_COVERAGE * product:
+        if len(templates) < MIN_COVERAGE * product:
             continue
         # The skeleton itself, as a formula, only for the groups kept (from the first
         # member: the others have the same one).
-        skeleton, slots, _ = _skeleton(mln.templates[members[0][0]].formula, signature)
-        groups.append(
-            SkeletonGroup(
-                skeleton,
-                slots,
-                tuple(i for i, _ in members),
-                tuple(c for _, c in members),
-            )
-        )
+        skeleton, slots, _ = _skeleton(mln.templates[templates[0]].formula, signature)
+        groups.append(SkeletonGroup(skeleton, slots, templates, constants))
     return groups

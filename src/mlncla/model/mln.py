@@ -24,6 +24,7 @@ from mlncla.logic.analysis import plus_variables
 from mlncla.logic.formula import Atom, Formula, Variable
 from mlncla.logic.templates import expand_template
 from mlncla.model.signature import PredicateDecl, Signature
+from mlncla.model.skeletons import SkeletonShape, skeleton_shapes
 
 __all__ = ["MLN", "FormulaTemplate", "MLNFormula", "unit_template"]
 
@@ -115,6 +116,7 @@ class MLN:
         "_formulas",
         "_hard",
         "_plus",
+        "_shapes",
         "_signature",
         "_templates",
         "_weights",
@@ -149,6 +151,7 @@ class MLN:
         # Each template's '+' variables, once asked for (see plus_variables); pickled with
         # the model, so that a model from the model cache need not walk its formulas.
         self._plus: tuple[tuple[str, ...], ...] | None = None
+        self._shapes: tuple[SkeletonShape, ...] | None = None  # the same, skeleton_shapes
 
     # -- construction --------------------------------------------------------------------
     @classmethod
@@ -173,7 +176,7 @@ class MLN:
                 self._hard,
                 weights_given=self._weights_given,
             )
-            same._plus = plus
+            same._keep_derived(self)
             return same
         previous: dict[tuple[int, tuple[tuple[str, str], ...]], int] | None = None
         by_template: list[list[int]] = [[] for _ in self._templates]
@@ -203,8 +206,16 @@ class MLN:
         expanded = MLN(
             signature, self._templates, formulas, weights, hard, weights_given=self._weights_given
         )
-        expanded._plus = plus
+        expanded._keep_derived(self)
         return expanded
+
+    def _keep_derived(self, source: MLN) -> None:
+        """Take ``source``'s derived values where they hold for this model too (the same
+        templates; the skeletons also need the same predicate declarations)."""
+        self._plus = source._plus
+        same_predicates = self._signature.predicates is source._signature.predicates
+        if same_predicates or self._signature.predicates == source._signature.predicates:
+            self._shapes = source._shapes
 
     def _expands_alike(self, signature: Signature, plus: tuple[tuple[str, ...], ...]) -> bool:
         """Whether every template has its formulas and ``signature`` gives each ``+``
@@ -257,7 +268,7 @@ class MLN:
         weighted = MLN(
             self._signature, templates, self._formulas, w, self._hard, weights_given=True
         )
-        weighted._plus = self._plus  # the same formulas
+        weighted._keep_derived(self)  # the same formulas
         return weighted
 
     # -- access --------------------------------------------------------------------------
@@ -268,6 +279,19 @@ class MLN:
         if self._plus is None:
             self._plus = tuple(template.plus_variables for template in self._templates)
         return self._plus
+
+    @property
+    def skeleton_shapes(self) -> tuple[SkeletonShape, ...]:
+        """The templates that differ only in their constants, grouped by skeleton
+        (:func:`mlncla.model.skeletons.skeleton_shapes`), found once per model and kept
+        as :attr:`plus_variables` is."""
+        if self._shapes is None:
+            self._shapes = skeleton_shapes(
+                [(t.formula, t.hard, t.variable_domains) for t in self._templates],
+                self.plus_variables,
+                self._signature,
+            )
+        return self._shapes
 
     @property
     def signature(self) -> Signature:

@@ -161,7 +161,8 @@ def _store(folder: Path, entry: Path, mln: MLN) -> None:
     from mlncla.syntax.model_pickle import dump_model
 
     temporary: Path | None = None
-    _ = mln.plus_variables  # found now, so that the entry keeps them (each reader would walk)
+    # Found now, so that the entry keeps them: each reader would walk the formulas again.
+    _ = mln.plus_variables, mln.skeleton_shapes
     try:
         with tempfile.NamedTemporaryFile(dir=folder, suffix=".tmp", delete=False) as handle:
             temporary = Path(handle.name)
