@@ -52,13 +52,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         # (building a command's parser may already say that an optional extra is missing)
         command = _command(argv)
-        parser = build_parser(command)
         if argv_given is None:
-            # The process is this command (the console script, python -m mlncla): what
-            # the imports made lives as long as it does, so the cyclic collector need not
-            # scan it again at each of its full runs (and at exit); 4 % of the CPU of
-            # 'infer' on a cached model.
+            # The process is this command (the console script, python -m mlncla): its
+            # dataclasses' methods come compiled from the user's cache (code_cache), and
+            # what the imports made lives as long as the process, so the cyclic
+            # collector need not scan it again at each of its full runs (and at exit);
+            # 4 % of the CPU of 'infer' on a cached model.
+            from mlncla.cli.code_cache import kept_dataclass_code
+
+            with kept_dataclass_code():
+                parser = build_parser(command)
             gc.freeze()
+        else:
+            parser = build_parser(command)
         if command:
             check_flags(parser, command, argv)
         args = parser.parse_args(argv)
