@@ -6,6 +6,8 @@
                                   # more runs of the cases whose name holds the text
     python benchmarks/bench_imports.py --paired /path/to/old/src
                                   # each command's runs alternate with an older mlncla's
+    python benchmarks/bench_imports.py --paired /path/to/old/src --instructions
+                                  # and each command's instruction count (callgrind)
     PYTHONPATH=/path/to/old/src python benchmarks/bench_imports.py --baseline
                                   # an older mlncla alone: results/imports-baseline.json
 
@@ -15,8 +17,11 @@ command, not counted, writes it). For each command: the number of modules of sci
 scipy.optimize, lark, numba, llvmlite, tqdm and numpy.ma in
 ``sys.modules`` at exit (one run through a wrapper that prints them), and the median over
 the runs of the whole process's CPU seconds (user + sys of the child, from
-``resource.getrusage``) and wall seconds. CPU is the fair figure on a machine shared with
-other work; the report keeps the load average the runs saw. Also: reading the smokers
+``resource.getrusage``) and wall seconds, and of ``python -c "import numpy"`` run in the
+same rounds (the floor, under the same load). CPU is the fair figure on a machine shared
+with other work; the report keeps the load average the runs saw. With ``--instructions``,
+each command (and ``import numpy``) also runs once under valgrind's callgrind, whose
+instruction count does not move with the load. Also: reading the smokers
 evidence at 10,000 people (53,037 lines) in process, with the plain-line reader and with
 the grammar alone, and ``learn -g`` with one BLAS thread (the default) and with BLAS's own
 thread count.
@@ -27,6 +32,8 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
+import shutil
 import statistics
 import subprocess
 import sys
@@ -42,6 +49,7 @@ from mlncla.datasets import dataset_path
 
 # "python -m mlncla" rather than the console script, so that PYTHONPATH picks the source
 MLNCLA = [sys.executable, "-m", "mlncla"]
+NUMPY = [sys.executable, "-c", "import numpy"]
 PACKAGES = ("scipy", "scipy.optimize", "lark", "numba", "llvmlite", "tqdm", "numpy.ma")
 WRAPPER = """
 import atexit, json, sys
@@ -94,6 +102,7 @@ def _measure(
     repeat: int,
     env: dict[str, str] | None = None,
     paired: str | None = None,
+    instructions: bool = False,
 ) -> dict[str, Any]:
     """The figures of one command; with ``paired`` (the ``src`` folder of another mlncla),
     its runs alternate with that version's, under the same load, as ``before_*``."""
@@ -101,24 +110,47 @@ def _measure(
     if paired is not None:
         versions["before"] = {**(env or {}), "PYTHONPATH": paired}
     runs: dict[str, list[dict[str, float]]] = {name: [] for name in versions}
+    floor: list[float] = []  # `import numpy` alone, in the same rounds: the floor
     for version_env in versions.values():
         run_process([*MLNCLA, *arguments], version_env)  # warm: caches filled, bytecode written
     for index in range(repeat):
         for name in sorted(versions, reverse=index % 2 == 1):
             runs[name].append(run_process([*MLNCLA, *arguments], versions[name]))
+        floor.append(run_process(NUMPY)["cpu_s"])
     row: dict[str, Any] = {
         "case": case,
         "command": "mlncla " + " ".join(arguments),
         "env": env or {},
         "load_average": os.getloadavg()[0],
     }
+    row["import_numpy_cpu_s"] = statistics.median(floor)
     for name, version_env in versions.items():
         prefix = "" if name == "after" else "before_"
         row[prefix + "cpu_s"] = statistics.median(run["cpu_s"] for run in runs[name])
         row[prefix + "cpu_min_s"] = min(run["cpu_s"] for run in runs[name])
         row[prefix + "wall_s"] = statistics.median(run["wall_s"] for run in runs[name])
         row[prefix + "modules"] = _imports(arguments, version_env)
+        if instructions:
+            row[prefix + "instructions"] = _instructions([*MLNCLA, *arguments], version_env)
+    if instructions:
+        row["import_numpy_instructions"] = _instructions(NUMPY, {})
     return row
+
+
+def _instructions(command: list[str], env: dict[str, str]) -> int | None:
+    """Instructions the whole process executes (valgrind's callgrind), None without
+    valgrind: unlike CPU seconds, the same for the same inputs whatever the load."""
+    if shutil.which("valgrind") is None:
+        return None
+    with tempfile.TemporaryDirectory() as folder:
+        done = subprocess.run(
+            ["valgrind", "--tool=callgrind", f"--callgrind-out-file={folder}/out", *command],
+            capture_output=True,
+            text=True,
+            env={**os.environ, **env},
+        )
+    found = re.search(r"Collected\s*:\s*(\d+)", done.stderr)
+    return int(found.group(1)) if found else None
 
 
 def _reading(repeat: int, baseline: bool) -> list[dict[str, Any]]:
@@ -161,6 +193,11 @@ def main() -> None:
     parser.add_argument("--repeat", type=int, help="runs per command (default 7)")
     parser.add_argument("--only", metavar="TEXT", help="only the cases whose name holds TEXT")
     parser.add_argument("--report", help="the report's name (default imports)")
+    parser.add_argument(
+        "--instructions",
+        action="store_true",
+        help="also count each command's instructions once under valgrind (callgrind)",
+    )
     options = parser.parse_args()
     # Children run as an installed package does, with their bytecode cached.
     os.environ.pop("PYTHONDONTWRITEBYTECODE", None)
@@ -170,7 +207,7 @@ def main() -> None:
     def _command(case: str, arguments: list[str], *rest: Any) -> dict[str, Any] | None:
         if options.only is not None and options.only not in case:
             return None
-        return _measure(case, arguments, *rest)
+        return _measure(case, arguments, *rest, instructions=options.instructions)
 
     data = dataset_path("zhu2014")
     rows: list[dict[str, Any] | None] = []
