@@ -17,7 +17,13 @@ from pathlib import Path
 from mlncla.errors import MlnclaError
 from mlncla.model.mln import MLN
 from mlncla.model.signature import Signature
-from mlncla.syntax.model_cache import cached_only, is_cached, model_cache_dir, store_model
+from mlncla.syntax.model_cache import (
+    cached_only,
+    collector_paused,
+    is_cached,
+    model_cache_dir,
+    store_model,
+)
 from mlncla.syntax.printer import format_mln
 from mlncla.syntax.source import SourceText, read_source
 
@@ -31,15 +37,16 @@ def parse_plain(source: SourceText, signature: Signature | None = None) -> MLN |
     from mlncla.syntax.fast_mln import read_plain_statements
     from mlncla.syntax.mln_builder import ModelBuilder
 
-    statements = read_plain_statements(source)
-    if statements is None:
-        return None
-    builder = ModelBuilder(lambda _: statements, signature=signature or Signature())
-    try:
-        builder.run(source, None)
-        return MLN.from_templates(builder.signature, builder.templates)
-    except MlnclaError:
-        return None
+    with collector_paused():  # tens of thousands of objects, none of them garbage
+        statements = read_plain_statements(source)
+        if statements is None:
+            return None
+        builder = ModelBuilder(lambda _: statements, signature=signature or Signature())
+        try:
+            builder.run(source, None)
+            return MLN.from_templates(builder.signature, builder.templates)
+        except MlnclaError:
+            return None
 
 
 def parse_mln(
