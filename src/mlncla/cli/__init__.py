@@ -9,6 +9,7 @@ import os
 import sys
 from collections.abc import Sequence
 
+from mlncla.cli.blas import pin_openblas
 from mlncla.cli.commands import COMMANDS
 from mlncla.cli.flags import UsageError, check_flags
 from mlncla.errors import ConvergenceError, MlnclaError
@@ -52,6 +53,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         # (building a command's parser may already say that an optional extra is missing)
         command = _command(argv)
+        if argv_given is None and command == "learn":
+            pin_openblas(argv)  # before numpy is imported (cli/blas.py)
         if argv_given is None:
             # The process is this command (the console script, python -m mlncla): its
             # dataclasses' methods come compiled from the user's cache (code_cache), and

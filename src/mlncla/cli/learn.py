@@ -12,6 +12,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from mlncla.cli.blas import pinned_openblas
 from mlncla.cli.commands import HELP
 from mlncla.cli.options import (
     add_model_arguments,
@@ -188,7 +189,10 @@ def run(args: argparse.Namespace) -> int:
             max_iterations=args.max_iterations,
             add_units=bool(args.add_unit_clauses),
             separate_databases=args.multiple_databases,
-            blas_threads=args.blas_threads or None,
+            # (None when the process's OpenBLAS started with one thread: cli/blas.py)
+            blas_threads=None
+            if args.blas_threads == 1 and pinned_openblas()
+            else args.blas_threads or None,
             max_ground_atoms=args.max_ground_atoms,
             progress=lambda i, _value: bar(i, args.max_iterations),
         )
