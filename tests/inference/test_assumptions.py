@@ -274,3 +274,19 @@ def test_objects_the_evidence_says_nothing_about_are_not_warned_about() -> None:
     assert result.diagnostics.warnings == ()
     described = infer(mln, [parse_database(EVIDENCE)], query=["Aff"])
     assert len(described.diagnostics.warnings) == 1
+
+
+def test_links_of_a_model_written_formula_by_formula_equal_those_of_every_formula() -> None:
+    from mlncla.inference.assumptions import _links
+    from mlncla.model import MLN
+    from mlncla.syntax import format_mln
+
+    data = dataset_path("zhu2014")
+    mln = parse_mln(format_mln(parse_mln((data / "affordance.mln").read_text()), expand=True))
+    assert mln.skeleton_shapes  # the formulas share skeletons: most are skipped
+    alone = MLN.from_templates(mln.signature, mln.templates)  # its own (equal) shapes
+    one_by_one = set()
+    for template in mln.templates:  # each formula on its own: no skeleton to share
+        single = MLN.from_templates(mln.signature, [template])
+        one_by_one |= _links(single, frozenset({"HasAffordance"}))
+    assert _links(alone, frozenset({"HasAffordance"})) == one_by_one != set()

@@ -105,7 +105,12 @@ def _links(mln: MLN, query: frozenset[str]) -> set[tuple[str, int, str, int]]:
     """(query predicate, argument, evidence predicate, argument) pairs that some formula
     joins through one variable."""
     found: set[tuple[str, int, str, int]] = set()
-    for template in mln.templates:
+    # Formulas of one skeleton (a learned model's 1,414 lines fall into six) have their
+    # variables in the same places: the first of each stands for the rest.
+    same = {t for _, members, _ in mln.skeleton_shapes for t in members[1:]}
+    for index, template in enumerate(mln.templates):
+        if index in same:
+            continue
         used = list(atoms(template.formula))
         for q in used:
             if q.predicate not in query:
