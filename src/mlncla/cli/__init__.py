@@ -58,14 +58,19 @@ def main(argv: Sequence[str] | None = None) -> int:
         if argv_given is None:
             # The process is this command (the console script, python -m mlncla): its
             # dataclasses' methods come compiled from the user's cache (code_cache), and
-            # what the imports made lives as long as the process, so the cyclic
-            # collector need not scan it again at each of its full runs (and at exit);
-            # 4 % of the CPU of 'infer' on a cached model.
+            # what the imports make lives as long as the process: the cyclic collector
+            # does not run while they are made, and is told to leave them alone at each
+            # of its later full runs (and at exit) (4 % of the instructions of 'infer' on
+            # a cached model).
             from mlncla.cli.code_cache import kept_dataclass_code
 
-            with kept_dataclass_code():
-                parser = build_parser(command)
-            gc.freeze()
+            gc.disable()
+            try:
+                with kept_dataclass_code():
+                    parser = build_parser(command)
+            finally:
+                gc.freeze()
+                gc.enable()
         else:
             parser = build_parser(command)
         if command:
