@@ -114,3 +114,13 @@ def test_weights_are_read_only() -> None:
     mln = parse_mln(MODEL)
     with pytest.raises(ValueError):
         mln.weights[0] = 1.0
+
+
+def test_a_model_unpickled_without_the_derived_slots_finds_them_again() -> None:
+    mln = parse_mln(MODEL)
+    del mln._plus, mln._shapes  # as pickled by a version without these slots
+    assert mln.plus_variables == (("c", "a"), (), ())
+    assert mln.skeleton_shapes == ()
+    grown = parse_mln(MODEL)
+    del grown._plus, grown._shapes
+    assert grown.with_signature(grown.signature).plus_variables == mln.plus_variables

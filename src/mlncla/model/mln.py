@@ -212,10 +212,10 @@ class MLN:
     def _keep_derived(self, source: MLN) -> None:
         """Take ``source``'s derived values where they hold for this model too (the same
         templates; the skeletons also need the same predicate declarations)."""
-        self._plus = source._plus
+        self._plus = getattr(source, "_plus", None)
         same_predicates = self._signature.predicates is source._signature.predicates
         if same_predicates or self._signature.predicates == source._signature.predicates:
-            self._shapes = source._shapes
+            self._shapes = getattr(source, "_shapes", None)
 
     def _expands_alike(self, signature: Signature, plus: tuple[tuple[str, ...], ...]) -> bool:
         """Whether every template has its formulas and ``signature`` gives each ``+``
@@ -276,22 +276,25 @@ class MLN:
     def plus_variables(self) -> tuple[tuple[str, ...], ...]:
         """Each template's ``+`` variables (``templates[i].plus_variables``), found once
         per model and kept by :meth:`with_signature`, :meth:`with_weights` and pickling."""
-        if self._plus is None:
-            self._plus = tuple(template.plus_variables for template in self._templates)
-        return self._plus
+        # (getattr: a model pickled by a version without these slots has them unset)
+        found: tuple[tuple[str, ...], ...] | None = getattr(self, "_plus", None)
+        if found is None:
+            found = self._plus = tuple(t.plus_variables for t in self._templates)
+        return found
 
     @property
     def skeleton_shapes(self) -> tuple[SkeletonShape, ...]:
         """The templates that differ only in their constants, grouped by skeleton
         (:func:`mlncla.model.skeletons.skeleton_shapes`), found once per model and kept
         as :attr:`plus_variables` is."""
-        if self._shapes is None:
-            self._shapes = skeleton_shapes(
+        found: tuple[SkeletonShape, ...] | None = getattr(self, "_shapes", None)
+        if found is None:
+            found = self._shapes = skeleton_shapes(
                 [(t.formula, t.hard, t.variable_domains) for t in self._templates],
                 self.plus_variables,
                 self._signature,
             )
-        return self._shapes
+        return found
 
     @property
     def signature(self) -> Signature:

@@ -97,7 +97,8 @@ def collector_paused() -> Iterator[None]:
 
     A model is tens of thousands of small objects, none of them garbage: every 700 of
     them the collector runs, and every tenth run scans what the earlier ones kept (a
-    third of the time of unpickling a learned model). Reference counting still frees
+    fifth of the time of unpickling a learned model, measured in a process that holds
+    little else). Reference counting still frees
     what is dropped meanwhile; the collector runs again, as before, afterwards (unless
     it was off to begin with).
     """
