@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import argparse
+import gc
 import importlib
 import os
 import sys
 from collections.abc import Sequence
 
+from mlncla.cli.blas import pin_openblas
 from mlncla.cli.commands import COMMANDS
 from mlncla.cli.flags import UsageError, check_flags
 from mlncla.errors import ConvergenceError, MlnclaError
@@ -46,11 +48,31 @@ def _command(argv: Sequence[str]) -> str:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI; returns the exit status (0 ok, 1 bad input, 2 bad usage, 3 not
     converged under ``--strict``)."""
+    argv_given = argv
     argv = list(sys.argv[1:] if argv is None else argv)
     try:
         # (building a command's parser may already say that an optional extra is missing)
         command = _command(argv)
-        parser = build_parser(command)
+        if argv_given is None and command == "learn":
+            pin_openblas(argv)  # before numpy is imported (cli/blas.py)
+        if argv_given is None:
+            # The process is this command (the console script, python -m mlncla): its
+            # dataclasses' methods come compiled from the user's cache (code_cache), and
+            # what the imports make lives as long as the process: the cyclic collector
+            # does not run while they are made, and is told to leave them alone at each
+            # of its later full runs (and at exit) (4 % of the instructions of 'infer' on
+            # a cached model).
+            from mlncla.cli.code_cache import kept_dataclass_code
+
+            gc.disable()
+            try:
+                with kept_dataclass_code():
+                    parser = build_parser(command)
+            finally:
+                gc.freeze()
+                gc.enable()
+        else:
+            parser = build_parser(command)
         if command:
             check_flags(parser, command, argv)
         args = parser.parse_args(argv)

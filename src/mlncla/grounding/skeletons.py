@@ -29,6 +29,7 @@ from mlncla.logic.formula import (
 from mlncla.logic.transform import map_children
 from mlncla.model.mln import MLN
 from mlncla.model.signature import Signature
+from mlncla.model.skeletons import skeleton_shapes
 
 __all__ = ["SkeletonGroup", "skeleton_groups"]
 
@@ -90,41 +91,25 @@ def _skeleton(
 def skeleton_groups(mln: MLN, signature: Signature) -> list[SkeletonGroup]:
     """Groups of at least two templates (without ``+`` variables) sharing a skeleton and
     covering at least half of their slots' product; every other template is left out."""
-    found: dict[tuple[object, ...], list[tuple[int, tuple[str, ...]]]] = {}
-    shapes: dict[tuple[object, ...], tuple[Formula, tuple[tuple[str, str], ...]]] = {}
-    for index, template in enumerate(mln.templates):
-        if template.plus_variables:
-            continue
-        try:
-            skeleton, slots, constants = _skeleton(template.formula, signature)
-        except (LookupError, TypeError):  # TypeError: a node kind the walk does not know
-            continue
-        if not slots:
-            continue
-        key = (skeleton, slots, template.hard, template.variable_domains)
-        found.setdefault(key, []).append((index, constants))
-        shapes[key] = (skeleton, slots)
-    groups = []
-    for shape, listed in found.items():
-        skeleton, slots = shapes[shape]
-        # A formula written twice is two formulas of one combination: the repeats are
-        # grounded on their own.
-        members, seen = [], set()
-        for index, constants in listed:
-            if constants not in seen:
-                seen.add(constants)
-                members.append((index, constants))
-        product = 1
-        for _, domain in slots:
-            product *= len(signature.domain(domain))
-        if len(members) < 2 or len(members) < MIN_COVERAGE * product:
-            continue
-        groups.append(
-            SkeletonGroup(
-                skeleton,
-                slots,
-                tuple(i for i, _ in members),
-                tuple(c for _, c in members),
-            )
+    if signature.predicates is mln.signature.predicates or (
+        signature.predicates == mln.signature.predicates
+    ):
+        shapes = mln.skeleton_shapes  # found once per model
+    else:
+        shapes = skeleton_shapes(
+            [(t.formula, t.hard, t.variable_domains) for t in mln.templates],
+            mln.plus_variables,
+            signature,
         )
+    groups = []
+    for slot_domains, templates, constants in shapes:
+        product = 1
+        for domain in slot_domains:
+            product *= len(signature.domain(domain))
+        if len(templates) < MIN_COVERAGE * product:
+            continue
+        # The skeleton itself, as a formula, only for the groups kept (from the first
+        # member: the others have the same one).
+        skeleton, slots, _ = _skeleton(mln.templates[templates[0]].formula, signature)
+        groups.append(SkeletonGroup(skeleton, slots, templates, constants))
     return groups

@@ -24,6 +24,7 @@ from mlncla.logic.analysis import plus_variables
 from mlncla.logic.formula import Atom, Formula, Variable
 from mlncla.logic.templates import expand_template
 from mlncla.model.signature import PredicateDecl, Signature
+from mlncla.model.skeletons import SkeletonShape, skeleton_shapes
 
 __all__ = ["MLN", "FormulaTemplate", "MLNFormula", "unit_template"]
 
@@ -111,7 +112,16 @@ class MLN:
     (2, (('c', 'C2'),), [1.0, 1.0])
     """
 
-    __slots__ = ("_formulas", "_hard", "_signature", "_templates", "_weights", "_weights_given")
+    __slots__ = (
+        "_formulas",
+        "_hard",
+        "_plus",
+        "_shapes",
+        "_signature",
+        "_templates",
+        "_weights",
+        "_weights_given",
+    )
 
     def __init__(
         self,
@@ -138,6 +148,10 @@ class MLN:
         self._weights: NDArray[np.float64] = _readonly(w)
         self._hard: NDArray[np.bool_] = _readonly(h)
         self._weights_given = weights_given
+        # Each template's '+' variables, once asked for (see plus_variables); pickled with
+        # the model, so that a model from the model cache need not walk its formulas.
+        self._plus: tuple[tuple[str, ...], ...] | None = None
+        self._shapes: tuple[SkeletonShape, ...] | None = None  # the same, skeleton_shapes
 
     # -- construction --------------------------------------------------------------------
     @classmethod
@@ -151,6 +165,19 @@ class MLN:
         A formula already present (same template and ``+`` constants) keeps its weight; a
         new combination starts at its template's weight.
         """
+        plus = self.plus_variables
+        if self._expands_alike(signature, plus):
+            # (the usual case: evidence adds objects, not affordances)
+            same = MLN(
+                signature,
+                self._templates,
+                self._formulas,
+                self._weights,
+                self._hard,
+                weights_given=self._weights_given,
+            )
+            same._keep_derived(self)
+            return same
         previous: dict[tuple[int, tuple[tuple[str, str], ...]], int] | None = None
         by_template: list[list[int]] = [[] for _ in self._templates]
         for i, f in enumerate(self._formulas):
@@ -160,10 +187,7 @@ class MLN:
         hard: list[bool] = []
         for index, template in enumerate(self._templates):
             var_domains = dict(template.variable_domains)
-            pools = {
-                name: signature.domain(var_domains[name]).constants
-                for name in template.plus_variables
-            }
+            pools = {name: signature.domain(var_domains[name]).constants for name in plus[index]}
             if by_template[index] and self._same_pools(template, pools):
                 # Nothing new to expand (the usual case: evidence adds objects, not
                 # affordances): keep the formulas and their weights as they are.
@@ -179,8 +203,35 @@ class MLN:
                 formulas.append(MLNFormula(formula, index, binding))
                 weights.append(template.initial_weight if old is None else self._weights[old])
                 hard.append(template.hard)
-        return MLN(
+        expanded = MLN(
             signature, self._templates, formulas, weights, hard, weights_given=self._weights_given
+        )
+        expanded._keep_derived(self)
+        return expanded
+
+    def _keep_derived(self, source: MLN) -> None:
+        """Take ``source``'s derived values where they hold for this model too (the same
+        templates; the skeletons also need the same predicate declarations)."""
+        self._plus = getattr(source, "_plus", None)
+        same_predicates = self._signature.predicates is source._signature.predicates
+        if same_predicates or self._signature.predicates == source._signature.predicates:
+            self._shapes = getattr(source, "_shapes", None)
+
+    def _expands_alike(self, signature: Signature, plus: tuple[tuple[str, ...], ...]) -> bool:
+        """Whether every template has its formulas and ``signature`` gives each ``+``
+        variable the constants it has now: re-expanding would then change nothing."""
+        if any(size == 0 for size in self.template_sizes()):
+            return False
+        domains = {
+            dict(template.variable_domains)[name]
+            for template, names in zip(self._templates, plus, strict=True)
+            if names
+            for name in names
+        }
+        return all(
+            self._signature.has_domain(domain)
+            and self._signature.domain(domain).constants == signature.domain(domain).constants
+            for domain in domains
         )
 
     def _same_pools(self, template: FormulaTemplate, pools: dict[str, tuple[str, ...]]) -> bool:
@@ -203,9 +254,10 @@ class MLN:
             raise ValueError("weights of soft formulas must be finite")
         w[self._hard] = 0.0
         templates = list(self._templates)
+        plus = self.plus_variables
         for i, f in enumerate(self._formulas):
             template = templates[f.template]
-            if not f.binding and not template.hard and not template.plus_variables:
+            if not f.binding and not template.hard and not plus[f.template]:
                 templates[f.template] = FormulaTemplate(
                     template.formula,
                     float(w[i]),
@@ -213,9 +265,37 @@ class MLN:
                     template.variable_domains,
                     template.span,
                 )
-        return MLN(self._signature, templates, self._formulas, w, self._hard, weights_given=True)
+        weighted = MLN(
+            self._signature, templates, self._formulas, w, self._hard, weights_given=True
+        )
+        weighted._keep_derived(self)  # the same formulas
+        return weighted
 
     # -- access --------------------------------------------------------------------------
+    @property
+    def plus_variables(self) -> tuple[tuple[str, ...], ...]:
+        """Each template's ``+`` variables (``templates[i].plus_variables``), found once
+        per model and kept by :meth:`with_signature`, :meth:`with_weights` and pickling."""
+        # (getattr: a model pickled by a version without these slots has them unset)
+        found: tuple[tuple[str, ...], ...] | None = getattr(self, "_plus", None)
+        if found is None:
+            found = self._plus = tuple(t.plus_variables for t in self._templates)
+        return found
+
+    @property
+    def skeleton_shapes(self) -> tuple[SkeletonShape, ...]:
+        """The templates that differ only in their constants, grouped by skeleton
+        (:func:`mlncla.model.skeletons.skeleton_shapes`), found once per model and kept
+        as :attr:`plus_variables` is."""
+        found: tuple[SkeletonShape, ...] | None = getattr(self, "_shapes", None)
+        if found is None:
+            found = self._shapes = skeleton_shapes(
+                [(t.formula, t.hard, t.variable_domains) for t in self._templates],
+                self.plus_variables,
+                self._signature,
+            )
+        return found
+
     @property
     def signature(self) -> Signature:
         """The domains and predicates the formulas are over."""
