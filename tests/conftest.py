@@ -29,6 +29,10 @@ def _private_user_cache(tmp_path_factory: pytest.TempPathFactory) -> None:
     """Parsed models and grammars are cached per user: the tests use a cache of their own
     (subprocesses inherit it), not the user's."""
     os.environ["XDG_CACHE_HOME"] = str(tmp_path_factory.mktemp("user-cache"))
+    # Kernels missing from numba's cache are compiled where they are first called, as
+    # numba does, not built in a background process that would outlive the run
+    # (tests/inference/test_kernels.py tests that mode).
+    os.environ.setdefault("MLNCLA_KERNELS", "compile")
 
 
 @pytest.fixture

@@ -1,5 +1,8 @@
 """The sampler drivers: chains, burn-in and diagnostics around the numba kernels.
 
+They call the kernels through :mod:`mlncla.inference.kernels` (compiled, or their Python
+versions while the compiled code is being built after an install).
+
 Imported only when a component is sampled (see :mod:`mlncla.inference.algorithms`), so
 that exact inference -- every component of the affordance MLN -- never loads numba.
 """
@@ -13,18 +16,18 @@ import numpy as np
 from mlncla.errors import HardConstraintError
 from mlncla.inference.algorithms import LocalSolution, Progress, SamplerOptions
 from mlncla.inference.chains import ChainStatistics, batches, chain_seeds, per_chain_samples
-from mlncla.inference.gibbs import gibbs_sweeps
-from mlncla.inference.mcsat import default_temperature, mcsat_iterations
-from mlncla.inference.state import (
-    kernel_arrays,
-    new_state,
+from mlncla.inference.kernels import (
+    gibbs_sweeps,
+    maxwalksat,
+    mcsat_iterations,
     random_world,
     recount,
     reset_requirements,
-    seed_state,
+    walksat,
 )
+from mlncla.inference.mcsat import default_temperature
+from mlncla.inference.state import kernel_arrays, new_state, seed_state
 from mlncla.inference.subnetwork import LocalNetwork
-from mlncla.inference.walksat import maxwalksat, walksat
 
 __all__ = ["MAX_DEFAULT_VISITS", "gibbs", "initial_state", "maxwalksat_map", "mcsat", "mcsat_step"]
 

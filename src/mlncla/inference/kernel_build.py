@@ -1,0 +1,176 @@
+"""Compile every sampling kernel into numba's cache: the background build.
+
+    python -m mlncla.inference.kernel_build
+
+:mod:`mlncla.inference.kernels` starts this, once, when a sampled query finds the kernels
+missing from the cache (the first use after an install or upgrade). It runs each driver
+-- MC-SAT with and without its Gibbs sweep and from a MaxWalkSAT start, Gibbs, MaxWalkSAT,
+parallel tempering over both -- on a small network with hard and soft formulas and an
+exactly-one block, so that numba compiles the kernels for the argument types every query
+passes, and saves them. It runs at low priority and holds an exclusive lock on
+``mlncla-kernels.lock`` in the cache directory: a second build started meanwhile returns at
+once, and processes waiting for the cache see the lock. numba writes each cache file to a
+temporary name and renames it, so a reader never sees a half-written file; the lock keeps
+two processes from writing the same index at once. ``mlncla-kernels.json`` beside it says
+how far the build is and, when done, its CPU time.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import time
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import IO, Any
+
+__all__ = [
+    "LOCK_NAME",
+    "STATUS_NAME",
+    "build_kernels",
+    "build_running",
+    "cache_directory",
+    "holding_build_lock",
+    "main",
+]
+
+LOCK_NAME = "mlncla-kernels.lock"
+STATUS_NAME = "mlncla-kernels.json"
+
+_MODEL = """person = {A, B, C}
+colour = {Red, Green}
+Smokes(person)
+Cancer(person)
+Friends(person, person)
+Likes(person, colour!)
+1.5 Smokes(x) => Cancer(x)
+1.1 Friends(x, y) => (Smokes(x) <=> Smokes(y))
+-0.5 Likes(x, Red) ^ Smokes(x)
+Cancer(x) => Smokes(x).
+"""
+_EVIDENCE = "Friends(A, B)\nFriends(B, C)\n"
+
+
+def cache_directory() -> Path | None:
+    """Where numba caches the kernels (``None`` if it cannot cache them)."""
+    from mlncla.inference.state import recount
+
+    try:
+        locator = recount._cache._impl.locator  # type: ignore[attr-defined]
+    except AttributeError:  # numba's null cache: nothing is saved
+        return None
+    locator.ensure_cache_path()
+    return Path(locator.get_cache_path())
+
+
+def _try_lock(handle: IO[str], blocking: bool) -> bool:
+    try:
+        import fcntl
+    except ImportError:  # no advisory locks here: builds may overlap (each write is atomic)
+        return True
+    try:
+        fcntl.flock(handle, fcntl.LOCK_EX | (0 if blocking else fcntl.LOCK_NB))
+    except BlockingIOError:
+        return False
+    return True
+
+
+def build_running(directory: Path | None) -> bool:
+    """Whether some process holds the build lock of the cache in ``directory``."""
+    if directory is None:
+        return False
+    with open(directory / LOCK_NAME, "a") as handle:
+        return not _try_lock(handle, blocking=False)  # closing releases it
+
+
+@contextlib.contextmanager
+def holding_build_lock(directory: Path | None, *, wait: bool = True) -> Iterator[bool]:
+    """Hold the build lock of ``directory`` (waiting for it, unless ``wait`` is false);
+    yields whether it is held."""
+    if directory is None:
+        yield True
+        return
+    with open(directory / LOCK_NAME, "a") as handle:
+        yield _try_lock(handle, blocking=wait)
+
+
+def _write_status(directory: Path | None, status: dict[str, Any]) -> None:
+    if directory is None:
+        return
+    path = directory / STATUS_NAME
+    temporary = path.with_name(f"{path.name}.{os.getpid()}.tmp")
+    temporary.write_text(json.dumps(status, indent=2) + "\n")
+    os.replace(temporary, path)
+
+
+def _steps() -> list[tuple[str, Callable[[], object]]]:
+    import numpy as np
+
+    from mlncla.grounding import find_components, ground
+    from mlncla.inference.algorithms import SamplerOptions
+    from mlncla.inference.samplers import gibbs, maxwalksat_map, mcsat
+    from mlncla.inference.subnetwork import select_components
+    from mlncla.inference.tempering import tempered_gibbs, tempered_mcsat
+    from mlncla.model import Evidence
+    from mlncla.syntax import parse_database, parse_mln
+
+    mln = parse_mln(_MODEL)
+    evidence = Evidence.from_databases(
+        mln.signature, [parse_database(_EVIDENCE)], query=["Smokes", "Cancer", "Likes"]
+    )
+    network = ground(mln, evidence)
+    components = find_components(network)
+    local = select_components(network, components, np.arange(components.count), network.mln.weights)
+    few = SamplerOptions(samples=4, burn_in=2, seed=0, chains=2)
+    no_sweep = SamplerOptions(samples=4, burn_in=2, seed=0, gibbs_sweep=False, start_map=True)
+    return [
+        ("MC-SAT", lambda: mcsat(local, few)),
+        ("MC-SAT without the Gibbs sweep, from MaxWalkSAT", lambda: mcsat(local, no_sweep)),
+        ("Gibbs", lambda: gibbs(local, few)),
+        ("MaxWalkSAT", lambda: maxwalksat_map(local, few)),
+        ("tempered Gibbs", lambda: tempered_gibbs(local, few)),
+        ("tempered MC-SAT", lambda: tempered_mcsat(local, few)),
+    ]
+
+
+def build_kernels(progress: Callable[[int, int], None] | None = None) -> None:
+    """Compile the kernels for the types every driver passes, into numba's cache.
+
+    Parameters
+    ----------
+    progress : callable or None
+        Called with (steps done, steps) after each driver.
+    """
+    os.environ["MLNCLA_KERNELS"] = "compile"
+    steps = _steps()
+    for done, (_name, run) in enumerate(steps, start=1):
+        run()
+        if progress is not None:
+            progress(done, len(steps))
+
+
+def main() -> int:
+    """Build the cache unless another process is building it; 0 either way."""
+    with contextlib.suppress(OSError):
+        os.nice(10)  # a background job: the foreground query comes first
+    directory = cache_directory()
+    with holding_build_lock(directory, wait=False) as held:
+        if not held:
+            return 0
+        started = time.time()
+        status: dict[str, Any] = {"pid": os.getpid(), "started": started, "steps_done": 0}
+
+        def progress(done: int, total: int) -> None:
+            status.update(steps_done=done, steps=total, cpu_s=time.process_time())
+            _write_status(directory, status)
+
+        _write_status(directory, status)
+        build_kernels(progress)
+        status.update(finished=time.time(), wall_s=time.time() - started)
+        _write_status(directory, status)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

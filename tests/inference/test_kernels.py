@@ -1,0 +1,226 @@
+"""The kernels' Python versions against the compiled kernels, and the change-over between them."""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable
+
+import numpy as np
+import pytest
+
+from mlncla.errors import InferenceError
+from mlncla.inference import kernel_build, kernels
+from mlncla.inference.algorithms import LocalSolution, SamplerOptions
+from mlncla.inference.samplers import gibbs, maxwalksat_map, mcsat
+from mlncla.inference.subnetwork import LocalNetwork
+from mlncla.inference.tempering import tempered_gibbs, tempered_mcsat
+from tests.inference.test_twins import HARD, _local, _local_of
+
+ENTRIES = [
+    kernels.random_world,
+    kernels.recount,
+    kernels.reset_requirements,
+    kernels.walksat,
+    kernels.maxwalksat,
+    kernels.mcsat_iterations,
+    kernels.gibbs_sweeps,
+]
+
+Driver = Callable[[LocalNetwork, SamplerOptions], LocalSolution]
+FEW = SamplerOptions(samples=60, burn_in=10, seed=11, chains=2)
+FROM_MAP = SamplerOptions(samples=60, seed=4, gibbs_sweep=False, start_map=True)
+TEMPERED = SamplerOptions(samples=12, burn_in=6, seed=11, chains=2, walk_steps=10)
+DRIVERS: list[tuple[str, Driver, SamplerOptions]] = [
+    ("mcsat", mcsat, FEW),
+    (
+        "mcsat-map-start",
+        mcsat,
+        SamplerOptions(samples=60, seed=4, gibbs_sweep=False, start_map=True),
+    ),
+    ("gibbs", gibbs, FEW),
+    ("map", maxwalksat_map, SamplerOptions(seed=2, max_flips=300)),
+    ("tempered-gibbs", tempered_gibbs, TEMPERED),
+    ("tempered-mcsat", tempered_mcsat, TEMPERED),
+]
+
+
+class _FakeBuild:
+    """A build that is running for ``calls`` questions, then over; records starts."""
+
+    def __init__(self, calls: int, started: bool = True) -> None:
+        self.started = started
+        self.calls = calls
+        self.starts = 0
+
+    def start(self) -> None:
+        self.started = True
+        self.starts += 1
+
+    def finished(self) -> bool:
+        self.calls -= 1
+        return self.calls < 0
+
+
+@pytest.fixture
+def fresh_kernels(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Every entry point as in a new process (its first call decides again)."""
+    for entry in ENTRIES:
+        monkeypatch.setattr(entry, "_ready", False)
+
+
+def _solve(driver: Driver, local: LocalNetwork, options: SamplerOptions) -> LocalSolution:
+    return driver(local, options)
+
+
+def _assert_same(one: LocalSolution, other: LocalSolution) -> None:
+    np.testing.assert_array_equal(one.marginals, other.marginals)
+    np.testing.assert_array_equal(one.state, other.state)
+    if one.log_odds is not None:
+        np.testing.assert_array_equal(one.log_odds, other.log_odds)
+    if one.chain is not None:
+        assert other.chain is not None
+        np.testing.assert_array_equal(one.chain, other.chain)
+    assert one.moves == other.moves and one.failures == other.failures
+
+
+@pytest.mark.parametrize("model", ["smokers", "hard"])
+@pytest.mark.parametrize(("name", "driver", "options"), DRIVERS, ids=[d[0] for d in DRIVERS])
+def test_python_versions_give_the_compiled_answer(
+    monkeypatch: pytest.MonkeyPatch,
+    fresh_kernels: None,
+    model: str,
+    name: str,
+    driver: Driver,
+    options: SamplerOptions,
+) -> None:
+    local = _local() if model == "smokers" else _local_of(HARD, "", ["A", "B", "C"])
+    monkeypatch.setenv("MLNCLA_KERNELS", "compile")
+    compiled = _solve(driver, local, options)
+    assert any(entry.compiled for entry in ENTRIES)
+    for entry in ENTRIES:
+        monkeypatch.setattr(entry, "_ready", False)
+    monkeypatch.setenv("MLNCLA_KERNELS", "python")
+    python = _solve(driver, local, options)
+    assert not any(entry.compiled for entry in ENTRIES)
+    _assert_same(python, compiled)
+
+
+@pytest.mark.parametrize("calls", [0, 1, 3, 6])
+def test_a_run_changing_over_to_the_compiled_code_gives_the_same_answer(
+    monkeypatch: pytest.MonkeyPatch, fresh_kernels: None, calls: int
+) -> None:
+    # the build is over after ``calls`` questions: the batches before run in Python
+    local = _local()
+    options = SamplerOptions(samples=300, burn_in=70, seed=5, chains=2)
+    monkeypatch.setenv("MLNCLA_KERNELS", "compile")
+    compiled = mcsat(local, options)
+    for entry in ENTRIES:
+        monkeypatch.setattr(entry, "_ready", False)
+    monkeypatch.setenv("MLNCLA_KERNELS", "auto")
+    build = _FakeBuild(calls)
+    monkeypatch.setattr(kernels, "_build", build)
+    python_calls = []
+    call_python = kernels.Kernel.call_python
+
+    def counted(self: kernels.Kernel, *args: object) -> object:
+        python_calls.append(self)
+        return call_python(self, *args)
+
+    monkeypatch.setattr(kernels.Kernel, "call_python", counted)
+    changed = mcsat(local, options)
+    assert len(python_calls) == calls
+    assert kernels.mcsat_iterations.compiled
+    _assert_same(changed, compiled)
+
+
+def test_kernels_missing_from_the_cache_start_one_build_and_run_in_python(
+    monkeypatch: pytest.MonkeyPatch, fresh_kernels: None, caplog: pytest.LogCaptureFixture
+) -> None:
+    monkeypatch.setenv("MLNCLA_KERNELS", "auto")
+    build = _FakeBuild(10**6, started=False)
+    monkeypatch.setattr(kernels, "_build", build)
+    monkeypatch.setattr(kernels.Kernel, "_load", lambda self, signature: False)
+    with caplog.at_level(logging.WARNING, logger="mlncla.inference.kernels"):
+        solution = gibbs(_local(), FEW)
+    assert build.starts == 1
+    assert not any(entry.compiled for entry in ENTRIES)
+    assert np.all((solution.marginals > 0) & (solution.marginals < 1))
+
+
+def test_the_notice_is_one_line_said_once(
+    monkeypatch: pytest.MonkeyPatch, caplog: pytest.LogCaptureFixture
+) -> None:
+    started = []
+    monkeypatch.setattr(kernels.subprocess, "Popen", lambda *a, **k: started.append(a))
+    build = kernels._Build()
+    with caplog.at_level(logging.WARNING, logger="mlncla.inference.kernels"):
+        build.start()
+        build.start()
+    assert len(started) == 1 and started[0][0][1:] == ["-m", "mlncla.inference.kernel_build"]
+    assert [r.getMessage() for r in caplog.records] == [kernels.NOTICE]
+    assert "\n" not in kernels.NOTICE and "background" in kernels.NOTICE
+
+
+def test_a_finished_build_without_the_types_compiles_them_here(
+    monkeypatch: pytest.MonkeyPatch, fresh_kernels: None, tmp_path: object
+) -> None:
+    monkeypatch.setenv("MLNCLA_KERNELS", "auto")
+    monkeypatch.setattr(kernels, "_build", _FakeBuild(0))
+    monkeypatch.setattr(kernels.Kernel, "_load", lambda self, signature: False)
+    compiled: list[object] = []
+    monkeypatch.setattr(kernels, "cache_directory", lambda: None)
+    for entry in ENTRIES:
+        original = entry.dispatcher.compile
+        monkeypatch.setattr(
+            entry.dispatcher,
+            "compile",
+            lambda signature, original=original: compiled.append(signature) or original(signature),
+        )
+    gibbs(_local(), FEW)
+    assert compiled and kernels.gibbs_sweeps.compiled
+
+
+def test_an_unknown_kernel_mode_is_an_error(
+    monkeypatch: pytest.MonkeyPatch, fresh_kernels: None
+) -> None:
+    monkeypatch.setenv("MLNCLA_KERNELS", "fast")
+    with pytest.raises(InferenceError, match="MLNCLA_KERNELS='fast' is not a kernel mode") as error:
+        gibbs(_local(), FEW)
+    assert isinstance(error.value, ValueError)
+    assert error.value.hint == "set it to one of auto (default), compile, python, or unset it"
+
+
+def test_the_build_lock_is_seen_and_a_second_build_returns_at_once(
+    monkeypatch: pytest.MonkeyPatch, tmp_path: pytest.TempPathFactory
+) -> None:
+    directory = tmp_path
+    assert not kernel_build.build_running(directory)  # type: ignore[arg-type]
+    monkeypatch.setattr(kernel_build, "cache_directory", lambda: directory)
+    monkeypatch.setattr(kernel_build, "build_kernels", lambda progress=None: pytest.fail("built"))
+    monkeypatch.setattr(kernel_build.os, "nice", lambda increment: 0)
+    with kernel_build.holding_build_lock(directory) as held:  # type: ignore[arg-type]
+        assert held
+        assert kernel_build.build_running(directory)  # type: ignore[arg-type]
+        assert kernel_build.main() == 0
+    assert not kernel_build.build_running(directory)  # type: ignore[arg-type]
+
+
+def test_the_build_reports_its_progress_and_cpu(
+    monkeypatch: pytest.MonkeyPatch, tmp_path: pytest.TempPathFactory
+) -> None:
+    import json
+
+    directory = tmp_path
+    monkeypatch.setattr(kernel_build, "cache_directory", lambda: directory)
+    monkeypatch.setattr(kernel_build.os, "nice", lambda increment: 0)
+
+    def build(progress: Callable[[int, int], None] | None = None) -> None:
+        assert progress is not None
+        progress(1, 2)
+        progress(2, 2)
+
+    monkeypatch.setattr(kernel_build, "build_kernels", build)
+    assert kernel_build.main() == 0
+    status = json.loads((directory / kernel_build.STATUS_NAME).read_text())  # type: ignore[operator]
+    assert status["steps_done"] == status["steps"] == 2
+    assert status["cpu_s"] > 0 and status["finished"] >= status["started"]
