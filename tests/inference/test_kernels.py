@@ -51,6 +51,7 @@ class _FakeBuild:
         self.started = started
         self.calls = calls
         self.starts = 0
+        self.waited = False
 
     def start(self) -> None:
         self.started = True
@@ -60,12 +61,17 @@ class _FakeBuild:
         self.calls -= 1
         return self.calls < 0
 
+    def wait(self) -> None:
+        self.waited = True
+        self.calls = 0
+
 
 @pytest.fixture
 def fresh_kernels(monkeypatch: pytest.MonkeyPatch) -> None:
     """Every entry point as in a new process (its first call decides again)."""
     for entry in ENTRIES:
         monkeypatch.setattr(entry, "_ready", False)
+    monkeypatch.setattr(kernels, "_outlook", kernels._Outlook())
 
 
 def _solve(driver: Driver, local: LocalNetwork, options: SamplerOptions) -> LocalSolution:
@@ -133,6 +139,40 @@ def test_a_run_changing_over_to_the_compiled_code_gives_the_same_answer(
     _assert_same(changed, compiled)
 
 
+@pytest.mark.parametrize("budget", [0.0, 1e-4])
+def test_past_its_budget_of_python_a_run_waits_for_the_build_and_gives_the_same_answer(
+    monkeypatch: pytest.MonkeyPatch, fresh_kernels: None, budget: float
+) -> None:
+    local = _local()
+    options = SamplerOptions(samples=300, burn_in=70, seed=8, chains=2)
+    monkeypatch.setenv("MLNCLA_KERNELS", "compile")
+    compiled = mcsat(local, options)
+    for entry in ENTRIES:
+        monkeypatch.setattr(entry, "_ready", False)
+    monkeypatch.setenv("MLNCLA_KERNELS", "auto")
+    monkeypatch.setattr(kernels, "PYTHON_BUDGET_SECONDS", budget)
+    build = _FakeBuild(10**6)
+    monkeypatch.setattr(kernels, "_build", build)
+    waited = mcsat(local, options)
+    assert build.waited
+    assert kernels._outlook.spent > 0.0  # the first call ran in Python, within the budget
+    assert kernels.mcsat_iterations.compiled
+    _assert_same(waited, compiled)
+
+
+def test_the_projection_counts_the_rest_of_the_run(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(kernels, "PYTHON_BUDGET_SECONDS", 3.0)
+    outlook = kernels._Outlook()
+    outlook.before_run = 0.5  # in earlier runs
+    outlook.spent = 1.5  # 1 s for the first tenth of this run: 10 s projected
+    outlook.fraction = 0.1
+    assert not outlook.allows_python()
+    outlook.fraction = 0.9  # 1.1 s projected, 1.6 s in all
+    assert outlook.allows_python()
+    kernels.note_progress(0, 100)  # a new run: what was spent is history
+    assert kernels._outlook.before_run == kernels._outlook.spent
+
+
 def test_kernels_missing_from_the_cache_start_one_build_and_run_in_python(
     monkeypatch: pytest.MonkeyPatch, fresh_kernels: None, caplog: pytest.LogCaptureFixture
 ) -> None:
@@ -197,7 +237,6 @@ def test_the_build_lock_is_seen_and_a_second_build_returns_at_once(
     assert not kernel_build.build_running(directory)  # type: ignore[arg-type]
     monkeypatch.setattr(kernel_build, "cache_directory", lambda: directory)
     monkeypatch.setattr(kernel_build, "build_kernels", lambda progress=None: pytest.fail("built"))
-    monkeypatch.setattr(kernel_build.os, "nice", lambda increment: 0)
     with kernel_build.holding_build_lock(directory) as held:  # type: ignore[arg-type]
         assert held
         assert kernel_build.build_running(directory)  # type: ignore[arg-type]
@@ -212,7 +251,6 @@ def test_the_build_reports_its_progress_and_cpu(
 
     directory = tmp_path
     monkeypatch.setattr(kernel_build, "cache_directory", lambda: directory)
-    monkeypatch.setattr(kernel_build.os, "nice", lambda increment: 0)
 
     def build(progress: Callable[[int, int], None] | None = None) -> None:
         assert progress is not None

@@ -7,7 +7,7 @@ missing from the cache (the first use after an install or upgrade). It runs each
 -- MC-SAT with and without its Gibbs sweep and from a MaxWalkSAT start, Gibbs, MaxWalkSAT,
 parallel tempering over both -- on a small network with hard and soft formulas and an
 exactly-one block, so that numba compiles the kernels for the argument types every query
-passes, and saves them. It runs at low priority and holds an exclusive lock on
+passes, and saves them. It holds an exclusive lock on
 ``mlncla-kernels.lock`` in the cache directory: a second build started meanwhile returns at
 once, and processes waiting for the cache see the lock. numba writes each cache file to a
 temporary name and renames it, so a reader never sees a half-written file; the lock keeps
@@ -152,8 +152,6 @@ def build_kernels(progress: Callable[[int, int], None] | None = None) -> None:
 
 def main() -> int:
     """Build the cache unless another process is building it; 0 either way."""
-    with contextlib.suppress(OSError):
-        os.nice(10)  # a background job: the foreground query comes first
     directory = cache_directory()
     with holding_build_lock(directory, wait=False) as held:
         if not held:

@@ -1,22 +1,29 @@
 """The sampling kernels as the drivers call them: compiled, or uncompiled while they build.
 
 numba compiles a kernel the first time it is called and keeps the machine code in its cache
-(:mod:`mlncla.inference._numba_cache`). Compiling all of them costs about 25 s of CPU, once
-after every install or upgrade -- numba's type inference and lowering of about 27 functions,
-not LLVM's optimisation -- while loading them from the cache costs under a second. So that
-the first sampled query after an install does not wait for that, each entry point the
-drivers call is a :class:`Kernel`, which on its first call with given argument types:
+(:mod:`mlncla.inference._numba_cache`). Compiling all of them costs about 25-35 s of CPU,
+once after every install or upgrade -- numba's type inference and lowering of about 27
+functions, not LLVM's optimisation -- while loading them from the cache costs under a
+second. So that the first sampled query after an install does not wait for that, each
+entry point the drivers call is a :class:`Kernel`, which on its first call with given
+argument types:
 
 * runs the compiled code if this process or numba's cache has it for those types;
-* otherwise runs the kernel's own Python source -- the same functions, with the calls
-  between kernels resolved to their Python versions and ``np.exp``, ``np.expm1`` and
-  ``np.log`` to the C library's functions the compiled code calls -- and starts, once, a
-  background process (:mod:`mlncla.inference.kernel_build`) that compiles every kernel into
-  the cache at low priority, one such build at a time per cache (a lock file);
+* otherwise runs the kernel's Python version (:mod:`mlncla.inference.python_kernels`: its
+  own source, interpreted, drawing the same numbers) and starts, once, a background process
+  (:mod:`mlncla.inference.kernel_build`) that compiles every kernel into the cache, one
+  such build at a time per cache (a lock file);
 * asks again at its next call (the drivers call per batch of at most 64 rows), at most
   every ``POLL_SECONDS``: once the build is over, the compiled code is loaded and the run
   goes on with it. The state lives in the arrays and the random stream in ``D.rng``, so a
   run that changes over mid-way gives the same answer as one that ran compiled throughout.
+
+The interpreted kernels are about a hundred times slower than the compiled ones: worth it
+for a small query, not for a large one. So the Python versions run only while this
+process's time in them, with the current run's projected to its end (from the progress
+the drivers report, :func:`note_progress`), stays within ``PYTHON_BUDGET_SECONDS`` of CPU;
+past that the process waits for the build (sleeping: the CPU goes to the build) and goes on
+compiled.
 
 ``MLNCLA_KERNELS`` chooses: ``auto`` (the default, as above), ``compile`` (compile in this
 process on first use and wait, numba's own behaviour) or ``python`` (never compile).
@@ -30,7 +37,7 @@ import os
 import subprocess
 import sys
 import time
-import types
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -39,16 +46,18 @@ from mlncla.errors import InferenceError
 from mlncla.inference import gibbs, mcsat, state
 from mlncla.inference import walksat as walksat_module
 from mlncla.inference.kernel_build import build_running, cache_directory, holding_build_lock
+from mlncla.inference.python_kernels import python_version
 
 __all__ = [
     "MODES",
     "POLL_SECONDS",
+    "PYTHON_BUDGET_SECONDS",
     "Kernel",
     "gibbs_sweeps",
     "kernel_mode",
     "maxwalksat",
     "mcsat_iterations",
-    "python_version",
+    "note_progress",
     "random_world",
     "recount",
     "reset_requirements",
@@ -59,10 +68,11 @@ logger = logging.getLogger(__name__)
 
 MODES = ("auto", "compile", "python")
 POLL_SECONDS = 0.5
+PYTHON_BUDGET_SECONDS = 3.0
 NOTICE = (
     "the sampling kernels are not compiled yet (first use after an install or upgrade): "
-    "compiling them in the background (about half a minute); until then they run "
-    "uncompiled, with the same results, slower on large networks"
+    "compiling them in the background (about half a minute, once); meanwhile small "
+    "queries run them uncompiled (the same results) and large ones wait for the build"
 )
 
 
@@ -81,68 +91,6 @@ def kernel_mode() -> str:
             hint="set it to one of auto (default), compile, python, or unset it",
         )
     return mode
-
-
-# --- the kernels' Python versions -------------------------------------------------------
-
-
-def _exp(x: float) -> float:
-    try:
-        return math.exp(x)
-    except OverflowError:
-        return math.inf
-
-
-def _expm1(x: float) -> float:
-    try:
-        return math.expm1(x)
-    except OverflowError:
-        return math.inf
-
-
-def _log(x: float) -> float:
-    if x > 0.0:
-        return math.log(x)
-    return -math.inf if x == 0.0 else math.nan
-
-
-class _Numpy:
-    """numpy, with the scalar functions the kernels call answering as the compiled code
-    (numba calls the C library's exp, expm1 and log, which Python's math module wraps)."""
-
-    exp = staticmethod(_exp)
-    expm1 = staticmethod(_expm1)
-    log = staticmethod(_log)
-
-    def __getattr__(self, name: str) -> Any:
-        return getattr(np, name)
-
-
-_NUMPY = _Numpy()
-_made: dict[object, types.FunctionType] = {}
-_module_globals: dict[str, dict[str, Any]] = {}
-
-
-def python_version(dispatcher: Any) -> types.FunctionType:
-    """The kernel's Python function, calling the Python versions of the kernels it calls."""
-    from numba.core.dispatcher import Dispatcher
-
-    function = dispatcher.py_func
-    if function in _made:
-        return _made[function]
-    namespace = _module_globals.get(function.__module__)
-    if namespace is None:
-        namespace = dict(function.__globals__)
-        namespace["np"] = _NUMPY
-        _module_globals[function.__module__] = namespace
-    made = types.FunctionType(
-        function.__code__, namespace, function.__name__, function.__defaults__
-    )
-    _made[function] = made
-    for name, value in function.__globals__.items():
-        if isinstance(value, Dispatcher) and not isinstance(namespace[name], types.FunctionType):
-            namespace[name] = python_version(value)
-    return made
 
 
 # --- the background build, as this process sees it --------------------------------------
@@ -187,8 +135,39 @@ class _Build:
         self.over = True
         return True
 
+    def wait(self) -> None:
+        """Sleep until the build is over."""
+        logger.info("waiting for the sampling kernels' build to finish")
+        while not self.finished():
+            time.sleep(POLL_SECONDS / 2)
+
 
 _build = _Build()
+
+
+class _Outlook:
+    """The CPU spent in the Python versions, and how far the current run is."""
+
+    def __init__(self) -> None:
+        self.spent = 0.0  # in this process
+        self.before_run = 0.0  # of it, before the current run
+        self.fraction = 1.0  # of the current run done
+
+    def allows_python(self) -> bool:
+        run = self.spent - self.before_run
+        projected = run / self.fraction if self.fraction > 0.0 else run
+        return self.before_run + projected <= PYTHON_BUDGET_SECONDS
+
+
+_outlook = _Outlook()
+
+
+def note_progress(done: int, total: int) -> None:
+    """Tell the kernels how far a driver's run is: ``done`` of ``total`` rows (0 at its
+    start), to project the time the Python versions would take to finish it."""
+    if done == 0:
+        _outlook.before_run = _outlook.spent
+    _outlook.fraction = done / total if total > 0 else 1.0
 
 
 class Kernel:
@@ -206,7 +185,7 @@ class Kernel:
     def __init__(self, dispatcher: Any) -> None:
         self.dispatcher = dispatcher
         self._ready = False
-        self._python: types.FunctionType | None = None
+        self._python: Callable[..., Any] | None = None
 
     @property
     def compiled(self) -> bool:
@@ -220,8 +199,12 @@ class Kernel:
 
     def _first(self, args: tuple[Any, ...]) -> Any:
         mode = kernel_mode()
-        if mode == "python" or (mode == "auto" and _build.started and not _build.finished()):
+        if mode == "python":
             return self.call_python(*args)
+        if mode == "auto" and _build.started and not _build.finished():
+            if _outlook.allows_python():
+                return self.call_python(*args)
+            _build.wait()
         if mode == "auto":
             signature = tuple(self.dispatcher.typeof_pyval(a) for a in args)
             if not self._load(signature):
@@ -239,8 +222,12 @@ class Kernel:
         """Run the kernel's Python version (whatever the mode)."""
         if self._python is None:
             self._python = python_version(self.dispatcher)
-        with np.errstate(over="ignore"):  # SplitMix64 computes modulo 2**64
-            return self._python(*args)
+        started = time.process_time()
+        try:
+            with np.errstate(over="ignore"):  # unsigned arithmetic wraps, as compiled
+                return self._python(*args)
+        finally:
+            _outlook.spent += time.process_time() - started
 
     def _load(self, signature: tuple[Any, ...]) -> bool:
         """Take the compiled code from this process or from numba's cache, if there."""

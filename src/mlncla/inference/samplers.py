@@ -20,6 +20,7 @@ from mlncla.inference.kernels import (
     gibbs_sweeps,
     maxwalksat,
     mcsat_iterations,
+    note_progress,
     random_world,
     recount,
     reset_requirements,
@@ -86,6 +87,7 @@ def _run_chains(
     no_log_odds = np.zeros((64, 0))
     total = options.chains * (options.burn_in + per_chain)
     done = 0
+    note_progress(done, total)
     failures = 0
     proposed = accepted = 0
     D = None
@@ -94,6 +96,7 @@ def _run_chains(
         for start, stop in batches(options.burn_in):
             failures += step(S, D, states[: stop - start], no_log_odds[: stop - start])
             done += stop - start
+            note_progress(done, total)
             if progress is not None:
                 progress(done, total)
         for start, stop in batches(per_chain):
@@ -103,6 +106,7 @@ def _run_chains(
             if chain is not None:
                 chain[c * per_chain + start : c * per_chain + stop] = states[:rows]
             done += rows
+            note_progress(done, total)
             if progress is not None:
                 progress(done, total)
         proposed += int(D.moves[0])
