@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import logging
+import os
 from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -190,19 +192,34 @@ def test_kernels_missing_from_the_cache_start_one_build_and_run_in_python(
 def test_the_notice_is_one_line_said_once(
     monkeypatch: pytest.MonkeyPatch, caplog: pytest.LogCaptureFixture
 ) -> None:
-    started = []
-    monkeypatch.setattr(kernels.subprocess, "Popen", lambda *a, **k: started.append(a))
+    started: list[object] = []
+    monkeypatch.setattr(kernels, "start_build", started.append)
     build = kernels._Build()
     with caplog.at_level(logging.WARNING, logger="mlncla.inference.kernels"):
         build.start()
         build.start()
-    assert len(started) == 1 and started[0][0][1:] == ["-m", "mlncla.inference.kernel_build"]
+    assert started == [kernel_build.cache_directory()]
     assert [r.getMessage() for r in caplog.records] == [kernels.NOTICE]
     assert "\n" not in kernels.NOTICE and "background" in kernels.NOTICE
 
 
+def test_a_build_under_way_elsewhere_is_waited_for_not_read(
+    monkeypatch: pytest.MonkeyPatch, fresh_kernels: None, tmp_path: Path
+) -> None:
+    # another process holds the lock: its cache files may be half-way, load none of them
+    monkeypatch.setenv("MLNCLA_KERNELS", "auto")
+    monkeypatch.setattr(kernels, "cache_directory", lambda: tmp_path)
+    monkeypatch.setattr(kernels, "_build", kernels._Build())
+    monkeypatch.setattr(kernels, "start_build", lambda directory: None)
+    monkeypatch.setattr(kernels.Kernel, "_load", lambda self, signature: pytest.fail("loaded"))
+    with kernel_build.holding_build_lock(tmp_path):
+        solution = gibbs(_local(), FEW)
+    assert not any(entry.compiled for entry in ENTRIES)
+    assert np.all((solution.marginals > 0) & (solution.marginals < 1))
+
+
 def test_a_finished_build_without_the_types_compiles_them_here(
-    monkeypatch: pytest.MonkeyPatch, fresh_kernels: None, tmp_path: object
+    monkeypatch: pytest.MonkeyPatch, fresh_kernels: None
 ) -> None:
     monkeypatch.setenv("MLNCLA_KERNELS", "auto")
     monkeypatch.setattr(kernels, "_build", _FakeBuild(0))
@@ -231,34 +248,41 @@ def test_an_unknown_kernel_mode_is_an_error(
 
 
 def test_the_build_lock_is_seen_and_a_second_build_returns_at_once(
-    monkeypatch: pytest.MonkeyPatch, tmp_path: pytest.TempPathFactory
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Path
 ) -> None:
-    directory = tmp_path
-    assert not kernel_build.build_running(directory)  # type: ignore[arg-type]
-    monkeypatch.setattr(kernel_build, "cache_directory", lambda: directory)
+    assert not kernel_build.build_running(tmp_path)
+    monkeypatch.setattr(kernel_build, "cache_directory", lambda: tmp_path)
     monkeypatch.setattr(kernel_build, "build_kernels", lambda progress=None: pytest.fail("built"))
-    with kernel_build.holding_build_lock(directory) as held:  # type: ignore[arg-type]
+    with kernel_build.holding_build_lock(tmp_path) as held:
         assert held
-        assert kernel_build.build_running(directory)  # type: ignore[arg-type]
-        assert kernel_build.main() == 0
-    assert not kernel_build.build_running(directory)  # type: ignore[arg-type]
+        assert kernel_build.build_running(tmp_path)
+        assert kernel_build.main([]) == 0
+        kernel_build.start_build(tmp_path)  # its launcher finds the lock taken
+        assert kernel_build.build_running(tmp_path)
+    assert not kernel_build.build_running(tmp_path)
 
 
-def test_the_build_reports_its_progress_and_cpu(
-    monkeypatch: pytest.MonkeyPatch, tmp_path: pytest.TempPathFactory
+def test_a_build_handed_the_lock_keeps_it_until_done(
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Path
 ) -> None:
+    import fcntl
     import json
 
-    directory = tmp_path
-    monkeypatch.setattr(kernel_build, "cache_directory", lambda: directory)
+    monkeypatch.setattr(kernel_build, "cache_directory", lambda: tmp_path)
+    seen = []
 
     def build(progress: Callable[[int, int], None] | None = None) -> None:
         assert progress is not None
+        seen.append(kernel_build.build_running(tmp_path))
         progress(1, 2)
         progress(2, 2)
 
     monkeypatch.setattr(kernel_build, "build_kernels", build)
-    assert kernel_build.main() == 0
-    status = json.loads((directory / kernel_build.STATUS_NAME).read_text())  # type: ignore[operator]
+    with open(tmp_path / kernel_build.LOCK_NAME, "a") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)  # as the launcher does
+        handed = os.dup(lock.fileno())  # the build's descriptor; the launcher's closes
+    assert kernel_build.main(["--locked", str(handed)]) == 0
+    assert seen == [True] and not kernel_build.build_running(tmp_path)
+    status = json.loads((tmp_path / kernel_build.STATUS_NAME).read_text())
     assert status["steps_done"] == status["steps"] == 2
     assert status["cpu_s"] > 0 and status["finished"] >= status["started"]

@@ -7,19 +7,28 @@ missing from the cache (the first use after an install or upgrade). It runs each
 -- MC-SAT with and without its Gibbs sweep and from a MaxWalkSAT start, Gibbs, MaxWalkSAT,
 parallel tempering over both -- on a small network with hard and soft formulas and an
 exactly-one block, so that numba compiles the kernels for the argument types every query
-passes, and saves them. It holds an exclusive lock on
-``mlncla-kernels.lock`` in the cache directory: a second build started meanwhile returns at
-once, and processes waiting for the cache see the lock. numba writes each cache file to a
-temporary name and renames it, so a reader never sees a half-written file; the lock keeps
-two processes from writing the same index at once. ``mlncla-kernels.json`` beside it says
-how far the build is and, when done, its CPU time.
+passes, and saves them.
+
+It holds an exclusive lock on ``mlncla-kernels.lock`` in the cache directory: a second
+build started meanwhile returns at once, and processes waiting for the cache see the lock.
+:func:`start_build` takes the lock in a small launcher process that hands it to the build
+and exits at once, so that the build is nobody's child: its CPU time is its own (written
+with its progress to ``mlncla-kernels.json`` beside the lock), not added to the query's
+process when that one exits, and a long-lived process (the service) keeps no zombie.
+numba writes each cache file to a temporary name and renames it, so a reader never sees a
+half-written file; the lock keeps two processes from writing the same index at once (its
+entries would then be numbered alike), and the kernels load nothing from a cache that is
+being built (:mod:`mlncla.inference.kernels`).
 """
 
 from __future__ import annotations
 
 import contextlib
+import functools
 import json
 import os
+import subprocess
+import sys
 import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -33,6 +42,7 @@ __all__ = [
     "cache_directory",
     "holding_build_lock",
     "main",
+    "start_build",
 ]
 
 LOCK_NAME = "mlncla-kernels.lock"
@@ -52,6 +62,7 @@ Cancer(x) => Smokes(x).
 _EVIDENCE = "Friends(A, B)\nFriends(B, C)\n"
 
 
+@functools.lru_cache(maxsize=1)
 def cache_directory() -> Path | None:
     """Where numba caches the kernels (``None`` if it cannot cache them)."""
     from mlncla.inference.state import recount
@@ -93,6 +104,41 @@ def holding_build_lock(directory: Path | None, *, wait: bool = True) -> Iterator
         return
     with open(directory / LOCK_NAME, "a") as handle:
         yield _try_lock(handle, blocking=wait)
+
+
+_LAUNCHER = """
+import subprocess, sys
+lock = open(sys.argv[1], "a")
+try:
+    import fcntl
+except ImportError:
+    pass
+else:
+    try:
+        fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        sys.exit(0)  # a build is under way
+quiet = subprocess.DEVNULL
+subprocess.Popen(
+    [sys.executable, "-m", "mlncla.inference.kernel_build", "--locked", str(lock.fileno())],
+    pass_fds=(lock.fileno(),), start_new_session=True, stdin=quiet, stdout=quiet, stderr=quiet,
+)
+"""
+
+
+def start_build(directory: Path | None) -> None:
+    """Start a build in the background unless one is under way (returns once the build,
+    if started, holds the lock)."""
+    if directory is None:
+        return
+    subprocess.run(
+        [sys.executable, "-S", "-c", _LAUNCHER, str(directory / LOCK_NAME)],
+        stdin=subprocess.DEVNULL,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        check=False,
+        timeout=60,
+    )
 
 
 def _write_status(directory: Path | None, status: dict[str, Any]) -> None:
@@ -150,24 +196,37 @@ def build_kernels(progress: Callable[[int, int], None] | None = None) -> None:
             progress(done, len(steps))
 
 
-def main() -> int:
-    """Build the cache unless another process is building it; 0 either way."""
+def main(arguments: list[str] | None = None) -> int:
+    """Build the cache unless another process is building it; 0 either way.
+
+    ``--locked FD``: the lock is held already, on the open file ``FD`` (from
+    :func:`start_build`'s launcher).
+    """
+    arguments = sys.argv[1:] if arguments is None else arguments
     directory = cache_directory()
+    if arguments[:1] == ["--locked"]:
+        locked = os.fdopen(int(arguments[1]), "a")
+        with locked:
+            _build(directory)
+        return 0
     with holding_build_lock(directory, wait=False) as held:
-        if not held:
-            return 0
-        started = time.time()
-        status: dict[str, Any] = {"pid": os.getpid(), "started": started, "steps_done": 0}
-
-        def progress(done: int, total: int) -> None:
-            status.update(steps_done=done, steps=total, cpu_s=time.process_time())
-            _write_status(directory, status)
-
-        _write_status(directory, status)
-        build_kernels(progress)
-        status.update(finished=time.time(), wall_s=time.time() - started)
-        _write_status(directory, status)
+        if held:
+            _build(directory)
     return 0
+
+
+def _build(directory: Path | None) -> None:
+    started = time.time()
+    status: dict[str, Any] = {"pid": os.getpid(), "started": started, "steps_done": 0}
+
+    def progress(done: int, total: int) -> None:
+        status.update(steps_done=done, steps=total, cpu_s=time.process_time())
+        _write_status(directory, status)
+
+    _write_status(directory, status)
+    build_kernels(progress)
+    status.update(finished=time.time(), wall_s=time.time() - started)
+    _write_status(directory, status)
 
 
 if __name__ == "__main__":

@@ -34,8 +34,6 @@ from __future__ import annotations
 import logging
 import math
 import os
-import subprocess
-import sys
 import time
 from collections.abc import Callable
 from typing import Any
@@ -45,7 +43,12 @@ import numpy as np
 from mlncla.errors import InferenceError
 from mlncla.inference import gibbs, mcsat, state
 from mlncla.inference import walksat as walksat_module
-from mlncla.inference.kernel_build import build_running, cache_directory, holding_build_lock
+from mlncla.inference.kernel_build import (
+    build_running,
+    cache_directory,
+    holding_build_lock,
+    start_build,
+)
 from mlncla.inference.python_kernels import python_version
 
 __all__ = [
@@ -100,7 +103,6 @@ class _Build:
     """Whether a build of the cache is under way; starts one (once per process)."""
 
     def __init__(self) -> None:
-        self.process: subprocess.Popen[bytes] | None = None
         self.started = False
         self.checked = -math.inf
         self.over = False
@@ -110,26 +112,18 @@ class _Build:
             return
         self.started = True
         logger.warning(NOTICE)
-        self.process = subprocess.Popen(
-            [sys.executable, "-m", "mlncla.inference.kernel_build"],
-            stdin=subprocess.DEVNULL,
-            stdout=subprocess.DEVNULL,
-            stderr=subprocess.DEVNULL,
-            start_new_session=True,  # it outlives a short command (and its Ctrl-C)
-        )
+        start_build(cache_directory())
         self.checked = time.monotonic()
 
     def finished(self) -> bool:
-        """True once no build is running (ours or another process's), asked at most every
-        ``POLL_SECONDS``."""
+        """True once no build holds the lock (this process's or another's), asked at most
+        every ``POLL_SECONDS``."""
         if self.over:
             return True
         now = time.monotonic()
         if now - self.checked < POLL_SECONDS:
             return False
         self.checked = now
-        if self.process is not None and self.process.poll() is None:
-            return False
         if build_running(cache_directory()):
             return False
         self.over = True
@@ -206,6 +200,9 @@ class Kernel:
                 return self.call_python(*args)
             _build.wait()
         if mode == "auto":
+            if not _build.started and build_running(cache_directory()):
+                _build.start()  # another process is building: load nothing until it is done
+                return self.call_python(*args)
             signature = tuple(self.dispatcher.typeof_pyval(a) for a in args)
             if not self._load(signature):
                 if not _build.started:
