@@ -162,6 +162,25 @@ def test_past_its_budget_of_python_a_run_waits_for_the_build_and_gives_the_same_
     _assert_same(waited, compiled)
 
 
+@pytest.mark.parametrize(("max_flips", "python"), [(200, True), (50_000, False)])
+def test_a_long_maxwalksat_call_waits_for_the_build(
+    monkeypatch: pytest.MonkeyPatch, fresh_kernels: None, max_flips: int, python: bool
+) -> None:
+    # one MaxWalkSAT call is not interrupted: past MAX_PYTHON_FLIPS it waits from the start
+    local = _local_of(HARD, "", ["A", "B", "C"])
+    options = SamplerOptions(seed=3, max_flips=max_flips, tries=1)
+    monkeypatch.setenv("MLNCLA_KERNELS", "compile")
+    compiled = maxwalksat_map(local, options)
+    monkeypatch.setattr(kernels.maxwalksat, "_ready", False)
+    monkeypatch.setenv("MLNCLA_KERNELS", "auto")
+    build = _FakeBuild(10**6)
+    monkeypatch.setattr(kernels, "_build", build)
+    waited = maxwalksat_map(local, options)
+    assert build.waited is not python
+    assert (kernels._outlook.spent > 0.0) is python
+    _assert_same(waited, compiled)
+
+
 def test_the_projection_counts_the_rest_of_the_run(monkeypatch: pytest.MonkeyPatch) -> None:
     monkeypatch.setattr(kernels, "PYTHON_BUDGET_SECONDS", 3.0)
     outlook = kernels._Outlook()

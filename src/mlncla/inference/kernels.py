@@ -21,9 +21,10 @@ argument types:
 The interpreted kernels are about a hundred times slower than the compiled ones: worth it
 for a small query, not for a large one. So the Python versions run only while this
 process's time in them, with the current run's projected to its end (from the progress
-the drivers report, :func:`note_progress`), stays within ``PYTHON_BUDGET_SECONDS`` of CPU;
-past that the process waits for the build (sleeping: the CPU goes to the build) and goes on
-compiled.
+the drivers report, :func:`note_progress`), stays within ``PYTHON_BUDGET_SECONDS`` of CPU,
+and a MaxWalkSAT call (one call, not interrupted) only up to ``MAX_PYTHON_FLIPS`` flips;
+past that the process waits for the build (sleeping: the CPU goes to the build) and goes
+on compiled.
 
 ``MLNCLA_KERNELS`` chooses: ``auto`` (the default, as above), ``compile`` (compile in this
 process on first use and wait, numba's own behaviour) or ``python`` (never compile).
@@ -52,6 +53,7 @@ from mlncla.inference.kernel_build import (
 from mlncla.inference.python_kernels import python_version
 
 __all__ = [
+    "MAX_PYTHON_FLIPS",
     "MODES",
     "POLL_SECONDS",
     "PYTHON_BUDGET_SECONDS",
@@ -72,6 +74,7 @@ logger = logging.getLogger(__name__)
 MODES = ("auto", "compile", "python")
 POLL_SECONDS = 0.5
 PYTHON_BUDGET_SECONDS = 3.0
+MAX_PYTHON_FLIPS = 30_000  # MaxWalkSAT's flips in one uncompiled call, at most
 NOTICE = (
     "the sampling kernels are not compiled yet (first use after an install or upgrade): "
     "compiling them in the background (about half a minute, once); meanwhile small "
@@ -164,6 +167,16 @@ def note_progress(done: int, total: int) -> None:
     _outlook.fraction = done / total if total > 0 else 1.0
 
 
+def _any_call(*args: Any) -> bool:
+    return True
+
+
+def _few_flips(S: Any, D: Any, tries: int, max_flips: int, *rest: Any) -> bool:
+    # MaxWalkSAT runs all its flips unless every factor is satisfied: in Python about
+    # 20 us each, so that 30,000 take about the budget
+    return tries * max_flips <= MAX_PYTHON_FLIPS
+
+
 class Kernel:
     """A compiled kernel, called from Python: compiled when it can be, else its Python
     version (see the module text).
@@ -172,12 +185,16 @@ class Kernel:
     ----------
     dispatcher
         The numba dispatcher (``@njit(cache=True)`` function).
+    fits
+        Called with a call's arguments: whether the Python version may run it (a call is
+        not interrupted to change over; default: any call).
     """
 
-    __slots__ = ("_python", "_ready", "dispatcher")
+    __slots__ = ("_python", "_ready", "dispatcher", "fits")
 
-    def __init__(self, dispatcher: Any) -> None:
+    def __init__(self, dispatcher: Any, fits: Callable[..., bool] | None = None) -> None:
         self.dispatcher = dispatcher
+        self.fits = fits or _any_call
         self._ready = False
         self._python: Callable[..., Any] | None = None
 
@@ -195,25 +212,27 @@ class Kernel:
         mode = kernel_mode()
         if mode == "python":
             return self.call_python(*args)
-        if mode == "auto" and _build.started and not _build.finished():
-            if _outlook.allows_python():
-                return self.call_python(*args)
-            _build.wait()
         if mode == "auto":
-            if not _build.started and build_running(cache_directory()):
-                _build.start()  # another process is building: load nothing until it is done
-                return self.call_python(*args)
-            signature = tuple(self.dispatcher.typeof_pyval(a) for a in args)
-            if not self._load(signature):
-                if not _build.started:
+            if not _build.started:
+                if build_running(cache_directory()):
+                    _build.start()  # another process is building: load nothing meanwhile
+                elif not self._load(self._signature(args)):
                     _build.start()
+            if _build.started and not _build.finished():
+                if _outlook.allows_python() and self.fits(*args):
                     return self.call_python(*args)
+                _build.wait()
+            signature = self._signature(args)
+            if not self._load(signature):
                 # the build is over and did not give these types: compile them here, as
                 # numba would, holding the lock so that no other process writes the cache
                 with holding_build_lock(cache_directory()):
                     self.dispatcher.compile(signature)
         self._ready = True
         return self.dispatcher(*args)
+
+    def _signature(self, args: tuple[Any, ...]) -> tuple[Any, ...]:
+        return tuple(self.dispatcher.typeof_pyval(a) for a in args)
 
     def call_python(self, *args: Any) -> Any:
         """Run the kernel's Python version (whatever the mode)."""
@@ -249,6 +268,6 @@ random_world = Kernel(state.random_world)
 recount = Kernel(state.recount)
 reset_requirements = Kernel(state.reset_requirements)
 walksat = Kernel(walksat_module.walksat)
-maxwalksat = Kernel(walksat_module.maxwalksat)
+maxwalksat = Kernel(walksat_module.maxwalksat, _few_flips)
 mcsat_iterations = Kernel(mcsat.mcsat_iterations)
 gibbs_sweeps = Kernel(gibbs.gibbs_sweeps)
