@@ -222,6 +222,17 @@ def test_the_notice_is_one_line_said_once(
     assert "\n" not in kernels.NOTICE and "background" in kernels.NOTICE
 
 
+def test_without_a_cache_nothing_is_built_and_the_kernels_compile_here(
+    monkeypatch: pytest.MonkeyPatch, caplog: pytest.LogCaptureFixture
+) -> None:
+    monkeypatch.setattr(kernels, "cache_directory", lambda: None)
+    monkeypatch.setattr(kernels, "start_build", lambda directory: pytest.fail("started"))
+    build = kernels._Build()
+    with caplog.at_level(logging.WARNING, logger="mlncla.inference.kernels"):
+        build.start()
+    assert build.finished() and not caplog.records
+
+
 def test_a_build_under_way_elsewhere_is_waited_for_not_read(
     monkeypatch: pytest.MonkeyPatch, fresh_kernels: None, tmp_path: Path
 ) -> None:

@@ -114,8 +114,12 @@ class _Build:
         if self.started:
             return
         self.started = True
+        directory = cache_directory()
+        if directory is None:  # numba cannot cache here: nothing to build, compile in place
+            self.over = True
+            return
         logger.warning(NOTICE)
-        start_build(cache_directory())
+        start_build(directory)
         self.checked = time.monotonic()
 
     def finished(self) -> bool:
