@@ -128,13 +128,13 @@ def test_a_run_changing_over_to_the_compiled_code_gives_the_same_answer(
     build = _FakeBuild(calls)
     monkeypatch.setattr(kernels, "_build", build)
     python_calls = []
-    call_python = kernels.Kernel.call_python
+    in_python = kernels.Kernel._python_while_allowed
 
-    def counted(self: kernels.Kernel, *args: object) -> object:
+    def counted(self: kernels.Kernel, args: tuple[object, ...]) -> object:
         python_calls.append(self)
-        return call_python(self, *args)
+        return in_python(self, args)
 
-    monkeypatch.setattr(kernels.Kernel, "call_python", counted)
+    monkeypatch.setattr(kernels.Kernel, "_python_while_allowed", counted)
     changed = mcsat(local, options)
     assert len(python_calls) == calls
     assert kernels.mcsat_iterations.compiled
@@ -186,12 +186,48 @@ def test_the_projection_counts_the_rest_of_the_run(monkeypatch: pytest.MonkeyPat
     outlook = kernels._Outlook()
     outlook.before_run = 0.5  # in earlier runs
     outlook.spent = 1.5  # 1 s for the first tenth of this run: 10 s projected
-    outlook.fraction = 0.1
+    outlook.done, outlook.total = 10, 100
     assert not outlook.allows_python()
-    outlook.fraction = 0.9  # 1.1 s projected, 1.6 s in all
+    assert outlook.allows_python(80)  # 90 rows done: 1.1 s projected, 1.6 s in all
+    outlook.total = 0  # a run that does not tell: the budget is the process's
     assert outlook.allows_python()
+    outlook.spent = 3.5
+    assert not outlook.allows_python()
+    monkeypatch.setattr(kernels, "_outlook", kernels._Outlook())
+    kernels._outlook.spent = 2.0
     kernels.note_progress(0, 100)  # a new run: what was spent is history
     assert kernels._outlook.before_run == kernels._outlook.spent
+
+
+@pytest.mark.parametrize("allowed", [4, 12])
+def test_a_batch_changes_over_mid_way_past_the_budget(
+    monkeypatch: pytest.MonkeyPatch, fresh_kernels: None, allowed: int
+) -> None:
+    # the first batch of a large network may cost more in Python than the whole build
+    local = _local()
+    options = SamplerOptions(samples=128, burn_in=64, seed=2, chains=1)
+    monkeypatch.setenv("MLNCLA_KERNELS", "compile")
+    compiled = gibbs(local, options)
+    for entry in ENTRIES:
+        monkeypatch.setattr(entry, "_ready", False)
+    monkeypatch.setenv("MLNCLA_KERNELS", "auto")
+    # the budget runs out ``allowed`` rows into the first batch
+    monkeypatch.setattr(kernels._Outlook, "allows_python", lambda self, more=0: more < allowed)
+    build = _FakeBuild(10**6)
+    monkeypatch.setattr(kernels, "_build", build)
+    rows: list[int] = []
+    call_python = kernels.Kernel.call_python
+
+    def counted(self: kernels.Kernel, *args: object) -> object:
+        if self is kernels.gibbs_sweeps:
+            rows.append(len(args[2]))  # type: ignore[arg-type]
+        return call_python(self, *args)
+
+    monkeypatch.setattr(kernels.Kernel, "call_python", counted)
+    changed = gibbs(local, options)
+    assert build.waited and kernels.gibbs_sweeps.compiled
+    assert rows == [kernels.PYTHON_ROWS] * (allowed // kernels.PYTHON_ROWS)
+    _assert_same(changed, compiled)
 
 
 def test_kernels_missing_from_the_cache_start_one_build_and_run_in_python(

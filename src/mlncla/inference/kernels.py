@@ -57,6 +57,7 @@ __all__ = [
     "MODES",
     "POLL_SECONDS",
     "PYTHON_BUDGET_SECONDS",
+    "PYTHON_ROWS",
     "Kernel",
     "gibbs_sweeps",
     "kernel_mode",
@@ -75,6 +76,7 @@ MODES = ("auto", "compile", "python")
 POLL_SECONDS = 0.5
 PYTHON_BUDGET_SECONDS = 3.0
 MAX_PYTHON_FLIPS = 30_000  # MaxWalkSAT's flips in one uncompiled call, at most
+PYTHON_ROWS = 4  # samples per uncompiled call, between looks at the budget
 NOTICE = (
     "the sampling kernels are not compiled yet (first use after an install or upgrade): "
     "compiling them in the background (about half a minute, once); meanwhile small "
@@ -152,11 +154,14 @@ class _Outlook:
     def __init__(self) -> None:
         self.spent = 0.0  # in this process
         self.before_run = 0.0  # of it, before the current run
-        self.fraction = 1.0  # of the current run done
+        self.done = 0  # rows of the current run done ...
+        self.total = 0  # ... of its total (0: not told; then the budget is for the process)
 
-    def allows_python(self) -> bool:
+    def allows_python(self, more: int = 0) -> bool:
+        """Whether the budget allows going on in Python, ``more`` rows past ``done``."""
         run = self.spent - self.before_run
-        projected = run / self.fraction if self.fraction > 0.0 else run
+        fraction = (self.done + more) / self.total if self.total > 0 else 1.0
+        projected = run / fraction if fraction > 0.0 else run
         return self.before_run + projected <= PYTHON_BUDGET_SECONDS
 
 
@@ -168,7 +173,7 @@ def note_progress(done: int, total: int) -> None:
     start), to project the time the Python versions would take to finish it."""
     if done == 0:
         _outlook.before_run = _outlook.spent
-    _outlook.fraction = done / total if total > 0 else 1.0
+    _outlook.done, _outlook.total = done, total
 
 
 def _any_call(*args: Any) -> bool:
@@ -192,13 +197,24 @@ class Kernel:
     fits
         Called with a call's arguments: whether the Python version may run it (a call is
         not interrupted to change over; default: any call).
+    rows
+        The arguments that are arrays of rows, if a call on rows ``a:b`` of each, then on
+        rows ``b:``, does what one call does (the rows are sampled one after the other
+        from the state in ``D``; the results add up): such a call can change over
+        mid-way.
     """
 
-    __slots__ = ("_python", "_ready", "dispatcher", "fits")
+    __slots__ = ("_python", "_ready", "dispatcher", "fits", "rows")
 
-    def __init__(self, dispatcher: Any, fits: Callable[..., bool] | None = None) -> None:
+    def __init__(
+        self,
+        dispatcher: Any,
+        fits: Callable[..., bool] | None = None,
+        rows: tuple[int, ...] = (),
+    ) -> None:
         self.dispatcher = dispatcher
         self.fits = fits or _any_call
+        self.rows = rows
         self._ready = False
         self._python: Callable[..., Any] | None = None
 
@@ -224,8 +240,12 @@ class Kernel:
                     _build.start()
             if _build.started and not _build.finished():
                 if _outlook.allows_python() and self.fits(*args):
-                    return self.call_python(*args)
+                    return self._python_while_allowed(args)
                 _build.wait()
+        return self._compiled(args, mode)
+
+    def _compiled(self, args: tuple[Any, ...], mode: str) -> Any:
+        if mode == "auto":
             signature = self._signature(args)
             if not self._load(signature):
                 # the build is over and did not give these types: compile them here, as
@@ -234,6 +254,26 @@ class Kernel:
                     self.dispatcher.compile(signature)
         self._ready = True
         return self.dispatcher(*args)
+
+    def _python_while_allowed(self, args: tuple[Any, ...]) -> Any:
+        """The call in Python, ``PYTHON_ROWS`` rows at a time while the budget allows (one
+        batch of a large network may take longer than the build), the rest compiled."""
+        if not self.rows:
+            return self.call_python(*args)
+        count = len(args[self.rows[0]])
+        result = 0
+        start = 0
+        while start < count:
+            if start > 0 and not _outlook.allows_python(start):
+                _build.wait()
+                return result + self._compiled(self._rows(args, start, count), "auto")
+            stop = min(start + PYTHON_ROWS, count)
+            result += self.call_python(*self._rows(args, start, stop))
+            start = stop
+        return result
+
+    def _rows(self, args: tuple[Any, ...], start: int, stop: int) -> tuple[Any, ...]:
+        return tuple(a[start:stop] if i in self.rows else a for i, a in enumerate(args))
 
     def _signature(self, args: tuple[Any, ...]) -> tuple[Any, ...]:
         return tuple(self.dispatcher.typeof_pyval(a) for a in args)
@@ -273,5 +313,5 @@ recount = Kernel(state.recount)
 reset_requirements = Kernel(state.reset_requirements)
 walksat = Kernel(walksat_module.walksat)
 maxwalksat = Kernel(walksat_module.maxwalksat, _few_flips)
-mcsat_iterations = Kernel(mcsat.mcsat_iterations)
-gibbs_sweeps = Kernel(gibbs.gibbs_sweeps)
+mcsat_iterations = Kernel(mcsat.mcsat_iterations, rows=(2, 3))
+gibbs_sweeps = Kernel(gibbs.gibbs_sweeps, rows=(2, 3))
