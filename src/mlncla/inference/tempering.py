@@ -48,7 +48,13 @@ from mlncla.inference.chains import ChainStatistics, batches, chain_seeds, per_c
 from mlncla.inference.kernels import gibbs_sweeps, recount
 from mlncla.inference.samplers import initial_state, mcsat_step
 from mlncla.inference.sampling import HOTTEST_COUPLING
-from mlncla.inference.state import StaticArrays, WorldState, kernel_arrays, new_state, seed_state
+from mlncla.inference.state import (
+    StaticArrays,
+    WorldState,
+    kernel_arrays,
+    new_state,
+    seed_state,
+)
 from mlncla.inference.subnetwork import LocalNetwork
 
 __all__ = [
