@@ -121,6 +121,8 @@ def _build_status(numba: Path, timeout: float = 1200.0) -> dict[str, Any] | None
             status: dict[str, Any] = json.loads(found[0].read_text())
             if "finished" in status:
                 return status
+            if "error" in status:
+                raise RuntimeError(f"the kernel build failed: {status['error']}")
         elif time.monotonic() - started > 10:
             return None
         time.sleep(0.5)

@@ -352,3 +352,21 @@ def test_a_build_handed_the_lock_keeps_it_until_done(
     status = json.loads((tmp_path / kernel_build.STATUS_NAME).read_text())
     assert status["steps_done"] == status["steps"] == 2
     assert status["cpu_s"] > 0 and status["finished"] >= status["started"]
+
+
+def test_a_failed_build_says_why_in_its_status(
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    import json
+
+    monkeypatch.setattr(kernel_build, "cache_directory", lambda: tmp_path)
+
+    def build(progress: Callable[[int, int], None] | None = None) -> None:
+        raise MemoryError("no room")
+
+    monkeypatch.setattr(kernel_build, "build_kernels", build)
+    with pytest.raises(MemoryError):
+        kernel_build.main([])
+    status = json.loads((tmp_path / kernel_build.STATUS_NAME).read_text())
+    assert status["error"] == "MemoryError: no room" and "finished" not in status
+    assert not kernel_build.build_running(tmp_path)

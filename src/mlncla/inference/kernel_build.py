@@ -224,7 +224,12 @@ def _build(directory: Path | None) -> None:
         _write_status(directory, status)
 
     _write_status(directory, status)
-    build_kernels(progress)
+    try:
+        build_kernels(progress)
+    except Exception as error:  # nobody sees the build's stderr: say it in the status
+        status.update(error=f"{type(error).__name__}: {error}", cpu_s=time.process_time())
+        _write_status(directory, status)
+        raise
     status.update(finished=time.time(), wall_s=time.time() - started)
     _write_status(directory, status)
 
