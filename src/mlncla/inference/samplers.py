@@ -1,5 +1,8 @@
 """The sampler drivers: chains, burn-in and diagnostics around the numba kernels.
 
+They call the kernels through :mod:`mlncla.inference.kernels` (compiled, or their Python
+versions while the compiled code is being built after an install).
+
 Imported only when a component is sampled (see :mod:`mlncla.inference.algorithms`), so
 that exact inference -- every component of the affordance MLN -- never loads numba.
 """
@@ -13,18 +16,19 @@ import numpy as np
 from mlncla.errors import HardConstraintError
 from mlncla.inference.algorithms import LocalSolution, Progress, SamplerOptions
 from mlncla.inference.chains import ChainStatistics, batches, chain_seeds, per_chain_samples
-from mlncla.inference.gibbs import gibbs_sweeps
-from mlncla.inference.mcsat import default_temperature, mcsat_iterations
-from mlncla.inference.state import (
-    kernel_arrays,
-    new_state,
+from mlncla.inference.kernels import (
+    gibbs_sweeps,
+    maxwalksat,
+    mcsat_iterations,
+    note_progress,
     random_world,
     recount,
     reset_requirements,
-    seed_state,
+    walksat,
 )
+from mlncla.inference.mcsat import default_temperature
+from mlncla.inference.state import kernel_arrays, new_state, seed_state
 from mlncla.inference.subnetwork import LocalNetwork
-from mlncla.inference.walksat import maxwalksat, walksat
 
 __all__ = ["MAX_DEFAULT_VISITS", "gibbs", "initial_state", "maxwalksat_map", "mcsat", "mcsat_step"]
 
@@ -83,6 +87,7 @@ def _run_chains(
     no_log_odds = np.zeros((64, 0))
     total = options.chains * (options.burn_in + per_chain)
     done = 0
+    note_progress(done, total)
     failures = 0
     proposed = accepted = 0
     D = None
@@ -91,6 +96,7 @@ def _run_chains(
         for start, stop in batches(options.burn_in):
             failures += step(S, D, states[: stop - start], no_log_odds[: stop - start])
             done += stop - start
+            note_progress(done, total)
             if progress is not None:
                 progress(done, total)
         for start, stop in batches(per_chain):
@@ -100,6 +106,7 @@ def _run_chains(
             if chain is not None:
                 chain[c * per_chain + start : c * per_chain + stop] = states[:rows]
             done += rows
+            note_progress(done, total)
             if progress is not None:
                 progress(done, total)
         proposed += int(D.moves[0])
