@@ -95,8 +95,8 @@ def hottest_beta(local: LocalNetwork, coupling: float = HOTTEST_COUPLING) -> flo
     >>> local = SimpleNamespace(factor_weight=np.array([9.0, -3.0]),
     ...     factor_hard=np.array([False, False]), factor_clause_ptr=np.array([0, 1, 2]),
     ...     clause_literal_ptr=np.array([0, 2, 3]))
-    >>> round(hottest_beta(local), 4)
-    0.2222
+    >>> round(hottest_beta(local), 4), round(hottest_beta(local, coupling=2.0), 4)
+    (0.0556, 0.2222)
     """
     literals = np.diff(local.clause_literal_ptr[local.factor_clause_ptr])
     couples = (literals > 1) & ~local.factor_hard

@@ -126,6 +126,8 @@ def reference_flips(
 
 
 def violated(mln: MLN, formula: int) -> HardConstraintError:
+    """The error for training data that makes the hard formula ``formula`` false, at the
+    line of its template."""
     template = mln.templates[mln.formulas[formula].template]
     return HardConstraintError(
         "the training data violates the hard formula "
