@@ -53,7 +53,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         # (building a command's parser may already say that an optional extra is missing)
         command = _command(argv)
-        if argv_given is None and command == "learn":
+        if argv_given is None:
             pin_openblas(argv)  # before numpy is imported (cli/blas.py)
         if argv_given is None:
             # The process is this command (the console script, python -m mlncla): its

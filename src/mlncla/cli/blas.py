@@ -1,12 +1,14 @@
-"""One OpenBLAS thread for ``mlncla learn``, set before numpy is imported.
+"""One OpenBLAS thread for every command, set before numpy is imported.
 
-Learning runs with one BLAS thread by default (``--blas-threads 1``;
-:mod:`mlncla.learning.threads`): its matrices are small, and more threads only spin.
-threadpoolctl can lower the count only once OpenBLAS has started its threads (numpy's
-copy at import, scipy's own copy when the optimizer imports it); started with
-``OPENBLAS_NUM_THREADS=1`` instead, neither starts any, and learning needs no
-threadpoolctl at all: ``learn -g`` on the affordance model costs 0.56-0.62 s of CPU
-instead of 0.63-0.81 s (2 cores, loaded), with the same learned weights. Only when the
+mlncla's matrices are small (learning's Hessians and count matrices, a tempering ladder's
+scores; elimination and the samplers do not call BLAS), and more BLAS threads only spin:
+OpenBLAS starting its threads is a third of ``import numpy``'s CPU on 2 cores (0.28 s
+against 0.17 s with one thread). threadpoolctl can lower the count only once OpenBLAS has
+started them (numpy's copy at import, scipy's own copy when the optimizer imports it);
+started with ``OPENBLAS_NUM_THREADS=1`` instead, neither starts any, and learning needs no
+threadpoolctl at all (``mlncla learn``: one thread by default, ``--blas-threads 1``;
+:mod:`mlncla.learning.threads`). ``learn -g`` on the affordance model costs 0.56-0.62 s of
+CPU instead of 0.63-0.81 s (2 cores, loaded), with the same learned weights. Only when the
 process is the command (its ``main`` entered as the console script), the user has not set
 ``OPENBLAS_NUM_THREADS`` and no other count is asked for on the command line.
 """
