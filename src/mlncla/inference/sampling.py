@@ -197,7 +197,7 @@ def solve_sampled(
         again = np.zeros(local.n_components, dtype=bool)
         # a plain sampler's or the short ladder's chains disagree: temper (again, longer)
         may_retry = name in ("gibbs", "mcsat") or (name == "tempering" and hottest == short)
-        if auto and may_retry and short is not None and result.rhat is not None:
+        if may_retry and short is not None and result.rhat is not None:  # short: auto
             worst = np.full(local.n_components, 1.0)
             np.maximum.at(worst, local.component, np.nan_to_num(result.rhat, nan=1.0))
             temperable = heaviest_coupling(network, components, w)[group] > HOTTEST_COUPLING
