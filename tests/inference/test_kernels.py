@@ -370,3 +370,48 @@ def test_a_failed_build_says_why_in_its_status(
     status = json.loads((tmp_path / kernel_build.STATUS_NAME).read_text())
     assert status["error"] == "MemoryError: no room" and "finished" not in status
     assert not kernel_build.build_running(tmp_path)
+
+
+def test_a_wait_for_the_build_reports_its_progress_to_the_watchers(
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
+    import json
+
+    # the build (another process) writes its status as it goes; the waiting process
+    # passes it on at every poll, to the watcher registered only
+    statuses = iter([None, {"steps_done": 0, "steps": 6}, {"steps_done": 4, "steps": 6}])
+
+    def running(directory: Path | None) -> bool:
+        status = next(statuses, "over")
+        if status == "over":
+            return False
+        path = tmp_path / kernel_build.STATUS_NAME
+        if status is None:
+            path.unlink(missing_ok=True)
+        else:
+            path.write_text(json.dumps(status))
+        return True
+
+    monkeypatch.setattr(kernels, "cache_directory", lambda: tmp_path)
+    monkeypatch.setattr(kernels, "build_running", running)
+    monkeypatch.setattr(kernels, "POLL_SECONDS", 0.0)
+    build = kernels._Build()
+    build.started = True
+    seen: list[tuple[int, int]] = []
+    with kernel_build.watching_build(lambda done, total: seen.append((done, total))):
+        build.wait()
+    assert seen == [(0, 6), (4, 6)]
+    assert kernel_build._watchers == []
+    build.over = False
+    statuses = iter([{"steps_done": 5, "steps": 6}])
+    build.wait()  # the watcher left with its block
+    assert seen == [(0, 6), (4, 6)]
+
+
+def test_a_status_that_cannot_be_read_is_none(tmp_path: Path) -> None:
+    assert kernel_build.read_status(None) is None
+    assert kernel_build.read_status(tmp_path) is None
+    (tmp_path / kernel_build.STATUS_NAME).write_text('{"steps_done": 2')  # half-written
+    assert kernel_build.read_status(tmp_path) is None
+    (tmp_path / kernel_build.STATUS_NAME).write_text("[1, 2]")
+    assert kernel_build.read_status(tmp_path) is None

@@ -25,7 +25,7 @@ from mlncla.cli.options import (
     path_list,
     write_output,
 )
-from mlncla.cli.progress import progress_bar
+from mlncla.cli.progress import kernel_build_bar, progress_bar
 from mlncla.errors import ConvergenceError, SemanticError
 from mlncla.grounding import GroundingOptions
 from mlncla.inference import explain, infer
@@ -230,7 +230,11 @@ def run(args: argparse.Namespace) -> int:
         closed_world=args.closed_world,
         max_atoms=args.max_ground_atoms,
     )
-    with progress_bar("sampling") as progress, _json_error(args.format == "json"):
+    with (
+        progress_bar("sampling") as progress,
+        kernel_build_bar(),
+        _json_error(args.format == "json"),
+    ):
         result = infer(
             mln,
             evidence,

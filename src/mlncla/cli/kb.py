@@ -18,6 +18,7 @@ from mlncla.cli.options import (
     write_output,
     writing,
 )
+from mlncla.cli.progress import kernel_build_bar
 from mlncla.errors import InputFileError
 from mlncla.grounding import GroundingOptions
 from mlncla.inference import explain
@@ -358,7 +359,7 @@ def _query(args: argparse.Namespace) -> int:
     if args.output is not None:
         check_output(args.output)
     grounding = GroundingOptions(max_atoms=args.max_ground_atoms, merge_formulas=True)
-    with KnowledgeBase.open(args.kb) as kb:
+    with KnowledgeBase.open(args.kb) as kb, kernel_build_bar():
         databases = [load_database(path) for path in args.evidence]
         result = kb.query(
             databases,

@@ -10,7 +10,7 @@ from typing import TYPE_CHECKING, Any, Protocol
 if TYPE_CHECKING:
     from tqdm import tqdm
 
-__all__ = ["Progress", "progress_bar"]
+__all__ = ["Progress", "kernel_build_bar", "progress_bar"]
 
 
 class Progress(Protocol):
@@ -46,3 +46,14 @@ def progress_bar(description: str, *, unit: str = "it") -> Iterator[Progress]:
     finally:
         for bar in shown:
             bar.close()
+
+
+@contextmanager
+def kernel_build_bar() -> Iterator[None]:
+    """While in the block, a query that waits for the sampling kernels' build (once after
+    an install: about half a minute) shows how far the build is."""
+    from mlncla.inference.kernel_build import watching_build
+
+    description = "compiling the sampling kernels (once after an install)"
+    with progress_bar(description, unit=" drivers") as bar, watching_build(bar):
+        yield

@@ -19,6 +19,10 @@ numba writes each cache file to a temporary name and renames it, so a reader nev
 half-written file; the lock keeps two processes from writing the same index at once (its
 entries would then be numbered alike), and the kernels load nothing from a cache that is
 being built (:mod:`mlncla.inference.kernels`).
+
+A process that waits for the build reports the status's progress to the callbacks
+registered with :func:`watching_build` (the CLI's progress bar): this module imports nothing
+heavy, so that a command can register one before it knows whether it will sample.
 """
 
 from __future__ import annotations
@@ -27,7 +31,6 @@ import contextlib
 import functools
 import json
 import os
-import subprocess
 import sys
 import time
 from collections.abc import Callable, Iterator
@@ -42,7 +45,10 @@ __all__ = [
     "cache_directory",
     "holding_build_lock",
     "main",
+    "read_status",
+    "report_progress",
     "start_build",
+    "watching_build",
 ]
 
 LOCK_NAME = "mlncla-kernels.lock"
@@ -131,6 +137,8 @@ def start_build(directory: Path | None) -> None:
     if started, holds the lock)."""
     if directory is None:
         return
+    import subprocess  # here, not above: the CLI imports this module on every query
+
     subprocess.run(
         [sys.executable, "-S", "-c", _LAUNCHER, str(directory / LOCK_NAME)],
         stdin=subprocess.DEVNULL,
@@ -139,6 +147,44 @@ def start_build(directory: Path | None) -> None:
         check=False,
         timeout=60,
     )
+
+
+def read_status(directory: Path | None) -> dict[str, Any] | None:
+    """The build's status (``steps_done``, ``steps``, ``cpu_s``...), or None if there is
+    none yet or it cannot be read."""
+    if directory is None:
+        return None
+    try:
+        status = json.loads((directory / STATUS_NAME).read_text())
+    except (OSError, ValueError):  # not written yet, or from a build of another version
+        return None
+    return status if isinstance(status, dict) else None
+
+
+_watchers: list[Callable[[int, int], None]] = []
+
+
+@contextlib.contextmanager
+def watching_build(watcher: Callable[[int, int], None]) -> Iterator[None]:
+    """While in the block, a wait for the build calls ``watcher(steps done, steps)`` with
+    the build's progress (from its status file) at every poll."""
+    _watchers.append(watcher)
+    try:
+        yield
+    finally:
+        _watchers.remove(watcher)
+
+
+def report_progress(directory: Path | None) -> None:
+    """Tell the watchers how far the build is (nothing if it has not said yet)."""
+    if not _watchers:
+        return
+    status = read_status(directory)
+    if status is None or not isinstance(status.get("steps"), int):
+        return
+    done = status.get("steps_done", 0)
+    for watcher in list(_watchers):
+        watcher(done if isinstance(done, int) else 0, status["steps"])
 
 
 def _write_status(directory: Path | None, status: dict[str, Any]) -> None:
@@ -190,6 +236,8 @@ def build_kernels(progress: Callable[[int, int], None] | None = None) -> None:
     """
     os.environ["MLNCLA_KERNELS"] = "compile"
     steps = _steps()
+    if progress is not None:
+        progress(0, len(steps))
     for done, (_name, run) in enumerate(steps, start=1):
         run()
         if progress is not None:

@@ -48,6 +48,7 @@ from mlncla.inference.kernel_build import (
     build_running,
     cache_directory,
     holding_build_lock,
+    report_progress,
     start_build,
 )
 from mlncla.inference.python_kernels import python_version
@@ -142,6 +143,7 @@ class _Build:
         """Sleep until the build is over."""
         logger.info("waiting for the sampling kernels' build to finish")
         while not self.finished():
+            report_progress(cache_directory())
             time.sleep(POLL_SECONDS / 2)
 
 
