@@ -42,8 +42,8 @@ COMPUTATION = {
     "infer": ("mlncla.cli.infer", "infer"),
     "learn": ("mlncla.cli.learn", "learn_weights"),
     "learn-structure": ("mlncla.cli.learn_structure", "learn_structure"),
-    "kb export": ("mlncla.cli.kb", "KnowledgeBase"),
-    "kb query": ("mlncla.cli.kb", "KnowledgeBase"),
+    "kb export": ("mlncla.cli.kb_actions", "KnowledgeBase"),
+    "kb query": ("mlncla.cli.kb_actions", "KnowledgeBase"),
 }
 
 
