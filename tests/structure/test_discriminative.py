@@ -15,7 +15,7 @@ from mlncla.model import MLN
 from mlncla.numeric import softplus
 from mlncla.structure import StructureError, learn_structure
 from mlncla.structure.clauses import Clause
-from mlncla.structure.discriminative import newton
+from mlncla.structure.held_out import newton
 from mlncla.syntax import load_mln, parse_database, parse_mln
 
 OBJECTS = 12

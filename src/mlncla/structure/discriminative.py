@@ -47,7 +47,7 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.sparse import csc_matrix, csr_matrix, hstack
+from scipy.sparse import hstack
 
 from mlncla.learning import learn_weights
 from mlncla.learning.data import training_worlds
@@ -55,10 +55,11 @@ from mlncla.learning.learn import add_unit_clauses
 from mlncla.logic import analysis
 from mlncla.model.evidence import Database, Evidence
 from mlncla.model.mln import MLN, FormulaTemplate
-from mlncla.numeric import logistic, softplus
+from mlncla.numeric import softplus
 from mlncla.structure.candidates import Language, refinements
 from mlncla.structure.clauses import Clause
 from mlncla.structure.columns import ColumnCache
+from mlncla.structure.held_out import Folds, fit_free, newton
 from mlncla.structure.learn import (
     LearnedClause,
     StructureResult,
@@ -67,7 +68,7 @@ from mlncla.structure.learn import (
     searched_and_scored,
 )
 from mlncla.structure.options import StructureError, StructureOptions
-from mlncla.structure.scoring import PllState, backtrack
+from mlncla.structure.scoring import PllState
 from mlncla.syntax.printer import format_formula
 
 __all__ = ["learn_discriminative"]
@@ -86,128 +87,6 @@ class _Scored:
     gain: float  # held-out CLL gain, net of the length penalty
     value: float  # the held-out CLL with it
     fold_weights: tuple[NDArray[np.float64], ...]  # per fold, the model's and its weights
-
-
-class _Folds:
-    """The CLL of the query rows, on all of them and held out fold by fold."""
-
-    def __init__(self, state: PllState, fold_of_row: NDArray[np.int64], folds: int) -> None:
-        self.state = state
-        self.fold_of_row = fold_of_row
-        self.folds = folds
-        self.weights = tuple(np.array(state.weights) for _ in range(folds))
-        self.value, self.weights = self.held_out(state.delta.tocsc(), self.weights)
-
-    @property
-    def z(self) -> list[NDArray[np.float64]]:
-        """Per fold, Delta times the fold's weights (every row)."""
-        return [np.asarray(self.state.delta @ w) for w in self.weights]
-
-    def held_out(
-        self, delta: csc_matrix, starts: Sequence[NDArray[np.float64]]
-    ) -> tuple[float, tuple[NDArray[np.float64], ...]]:
-        """Sum over folds of the fold's CLL with weights fitted on the other folds."""
-        free = np.append(self.state.free, np.ones(delta.shape[1] - self.state.n_formulas, bool))
-        delta = delta.tocsr()
-        total, fitted = 0.0, []
-        for fold in range(self.folds):
-            train = self.fold_of_row != fold
-            weights = _fit_free(
-                delta[train], self.state.atom_weight[train], starts[fold], free, self.state.stdev
-            )
-            held = ~train
-            z = np.asarray(delta[held] @ weights)
-            total -= float(np.dot(self.state.atom_weight[held], softplus(z)))
-            fitted.append(weights)
-        return total, tuple(fitted)
-
-
-def _conjugate_gradients(
-    a: csr_matrix, a_t: csr_matrix, precision: float, g: NDArray[np.float64]
-) -> NDArray[np.float64]:
-    """Solve (precision I + a^T a) x = g (symmetric positive definite), inexactly.
-
-    Conjugate gradients preconditioned by the diagonal (the columns' scales differ by
-    orders of magnitude), to a relative residual min(0.1, sqrt|g|) (Eisenstat & Walker's
-    forcing term: loose far from the optimum, tight near it, so Newton's method still
-    converges superlinearly).
-    """
-    norm = float(np.linalg.norm(g))
-    tolerance = min(0.1, np.sqrt(norm)) * norm
-    inverse_diagonal = 1.0 / (np.asarray(a.multiply(a).sum(axis=0)).ravel() + precision)
-    x = np.zeros_like(g)
-    r = np.array(g, dtype=np.float64)
-    y = inverse_diagonal * r
-    p = y.copy()
-    ry = float(np.dot(r, y))
-    for _ in range(10 * len(g) + 10):
-        if float(np.linalg.norm(r)) <= tolerance:
-            break
-        q = a_t @ (a @ p) + precision * p
-        alpha = ry / float(np.dot(p, q))
-        x += alpha * p
-        r -= alpha * q
-        y = inverse_diagonal * r
-        ry, previous = float(np.dot(r, y)), ry
-        p = y + (ry / previous) * p
-    return x
-
-
-def _fit_free(
-    matrix: csr_matrix,
-    atom_weight: NDArray[np.float64],
-    start: NDArray[np.float64],
-    free: NDArray[np.bool_],
-    stdev: float,
-) -> NDArray[np.float64]:
-    """All weights, the free ones fitted (the others enter as a fixed offset)."""
-    offset = np.asarray(matrix[:, ~free] @ start[~free]) if (~free).any() else 0.0
-    x, _ = newton(
-        matrix[:, free].tocsr(), atom_weight, offset + np.zeros(matrix.shape[0]), start[free], stdev
-    )
-    weights = np.array(start, dtype=np.float64)
-    weights[free] = x
-    return weights
-
-
-def newton(
-    matrix: csr_matrix,
-    atom_weight: NDArray[np.float64],
-    offset: NDArray[np.float64],
-    start: NDArray[np.float64],
-    stdev: float,
-    max_steps: int = 100,
-) -> tuple[NDArray[np.float64], float]:
-    """argmax and max of  f(x) = -sum_l a_l softplus(offset_l + M_l x) - |x|^2 / (2 sigma^2).
-
-    Newton's method with a backtracking line search (f is strictly concave); the step
-    solves (lambda I + A^T A) step = g, with A = diag(sqrt(c)) M and c the logistic
-    curvatures, by conjugate gradients on sparse products: no dense Hessian (a template
-    has hundreds to thousands of formulas) and no multi-threaded dense algebra, which
-    costs ten times the CPU on a shared machine.
-    """
-    precision = 1.0 / stdev**2
-    matrix_t = matrix.T.tocsr()
-
-    def value(x: NDArray[np.float64]) -> float:
-        t = offset + matrix @ x
-        return -float(np.dot(atom_weight, softplus(t))) - 0.5 * precision * float(np.dot(x, x))
-
-    x = np.array(start, dtype=np.float64)
-    current = value(x)
-    for _ in range(max_steps):
-        s = logistic(offset + matrix @ x)
-        g = -(matrix_t @ (atom_weight * s)) - precision * x
-        a = csr_matrix(matrix.multiply(np.sqrt(atom_weight * s * (1 - s))[:, None]))
-        step = _conjugate_gradients(a, a.T.tocsr(), precision, g)
-        slope = float(np.dot(g, step))
-        if slope < 1e-10:  # the Newton decrement: converged
-            break
-        moved = backtrack(value, x, step, current, slope)
-        if moved is None:
-            break
-        x, current = moved
-    return x, current
 
 
 def learn_discriminative(
@@ -293,7 +172,7 @@ def _search(
     )
     state = _refit(state)
     fold_of_row = _fold_of_row(worlds, layout.row_of_atom, scored, options)
-    folds = _Folds(state, fold_of_row, options.folds)
+    folds = Folds(state, fold_of_row, options.folds)
     language = Language(
         signature=worlds[0].signature,
         predicates=searched,
@@ -435,7 +314,7 @@ def _candidates(
 
 
 def _screen(
-    folds: _Folds, zs: Sequence[NDArray[np.float64]], cache: ColumnCache, ids: NDArray[np.int64]
+    folds: Folds, zs: Sequence[NDArray[np.float64]], cache: ColumnCache, ids: NDArray[np.int64]
 ) -> float:
     """Held-out CLL gain of a family with only its own weights learned (two Newton steps),
     fold by fold (the model's weights fixed at each fold's): cheap, and as wary of
@@ -465,7 +344,7 @@ def _screen(
 
 def _refit(state: PllState) -> PllState:
     """Every free weight fitted on all the training query atoms."""
-    weights = _fit_free(state.delta, state.atom_weight, state.weights, state.free, state.stdev)
+    weights = fit_free(state.delta, state.atom_weight, state.weights, state.free, state.stdev)
     return PllState(state.delta, state.atom_weight, weights, state.free, state.stdev)
 
 
