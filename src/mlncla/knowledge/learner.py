@@ -36,12 +36,12 @@ from __future__ import annotations
 import time
 from collections.abc import Sequence
 from dataclasses import replace
-from functools import lru_cache
 
 import numpy as np
 from numpy.typing import NDArray
 
 from mlncla.errors import MlnclaError
+from mlncla.knowledge.changes import formula_changes
 from mlncla.knowledge.config import PRIOR_MEANS, LearnerConfig
 from mlncla.knowledge.counts import evidence_counts
 from mlncla.knowledge.elements import StepElements, step_elements, working_signature
@@ -51,19 +51,18 @@ from mlncla.knowledge.knowledge_list import (
     KnowledgeList,
     PrecisionMatrix,
     merge_triplets,
-    template_text,
 )
 from mlncla.knowledge.osl import mispredicted, new_clauses, retire, step_modes
-from mlncla.knowledge.report import FormulaChange, StepReport
+from mlncla.knowledge.report import StepReport
 from mlncla.knowledge.strategies import (
     TRAINING_MODES,
     Strategy,
     Triplet,
     curvature_of,
 )
+from mlncla.knowledge.structure_step import structure_step
 from mlncla.learning import learn_weights
 from mlncla.logic.analysis import predicates as formula_predicates
-from mlncla.logic.formula import Formula
 from mlncla.model.evidence import Database
 from mlncla.model.inputs import database_list
 from mlncla.model.mln import MLN, FormulaTemplate, unit_template
@@ -154,7 +153,7 @@ def learning_step(
             touched = tuple(methods)
         elif structure_rule:
             mode = "structure"
-            grown, trained, clauses = _structure_step(grown, touched, databases, config, strategy)
+            grown, trained, clauses = structure_step(grown, touched, databases, config, strategy)
             methods = dict.fromkeys(touched, "structure")
         else:
             mode = "weights"
@@ -203,7 +202,7 @@ def learning_step(
         categories_created=created,
         categories_merged=merged,
         methods=methods,
-        formulas=_changes(knowledge, result, touched, trained, decisions),
+        formulas=formula_changes(knowledge, result, touched, trained, decisions),
         clauses_added=clauses,
         clauses_retired=retired,
         declarations_changed=block_changes(knowledge.signature, elements.signature),
@@ -382,81 +381,3 @@ def _prior_matrix(
         rows = rows[present]
         matrix[np.ix_(rows, rows)] = stored.values[np.ix_(present, present)]
     return matrix
-
-
-def _structure_step(
-    knowledge: KnowledgeList,
-    touched: Sequence[int],
-    databases: Sequence[Database],
-    config: LearnerConfig,
-    strategy: Strategy,
-) -> tuple[KnowledgeList, dict[FormulaKey, Triplet], tuple[str, ...]]:
-    """Merge the touched categories' MLNs, learn structure on the new evidence, and bring
-    the learned clauses (new categories if need be) and weights back."""
-    from mlncla.structure import learn_structure
-
-    templates = [t for i in touched for t in knowledge.category(i).templates]
-    signature = working_signature(knowledge.signature, templates)
-    mln, keys = knowledge.to_mln(touched, signature=signature)
-    predicates = sorted({p for i in touched for p in knowledge.category(i).predicates()})
-    budget = config.structure_max_scored or None
-    result = learn_structure(mln, databases, predicates=predicates, max_scored=budget)
-    learned = result.mln
-    new_templates = list(learned.templates[len(mln.templates) :])
-    grown = knowledge.with_templates(new_templates, strategy) if new_templates else knowledge
-    # The learned MLN keeps the given formulas first, in order (unit clauses included).
-    learned_keys = [*keys, *_keys_of(learned)[len(keys) :]]
-    counts = evidence_counts(learned, databases, config.count_mode)
-    trained = {
-        key: Triplet(float(w), float(z))
-        for key, w, z, hard in zip(learned_keys, learned.weights, counts, learned.hard, strict=True)
-        if not hard
-    }
-    return grown, trained, tuple(format_formula(t.formula) for t in new_templates)
-
-
-def _keys_of(mln: MLN) -> list[FormulaKey]:
-    texts = [template_text(t) for t in mln.templates]
-    return [(texts[f.template], f.binding) for f in mln.formulas]
-
-
-@lru_cache(maxsize=200_000)
-def _formula_text(formula: Formula) -> str:
-    """Printed formula, remembered (reports print every formula of every step)."""
-    return format_formula(formula)
-
-
-def _changes(
-    before: KnowledgeList,
-    after: KnowledgeList,
-    touched: Sequence[int],
-    trained: dict[FormulaKey, Triplet],
-    decisions: dict[FormulaKey, str],
-) -> tuple[FormulaChange, ...]:
-    old = {k: t for c in before.categories for k, t in c.triplets.items()}
-    rows = []
-    for category in after.categories:
-        if category.index not in touched and all(k in old for k in category.triplets):
-            continue
-        mln, keys = after.to_mln([category.index])
-        for key, formula in zip(keys, mln.formulas, strict=True):
-            current = category.triplets.get(key)
-            if current is None:
-                continue
-            previous = old.get(key)
-            new = trained.get(key)
-            kept = decisions.get(key, "untrained" if previous is not None else "added")
-            rows.append(
-                FormulaChange(
-                    formula=_formula_text(formula.formula),
-                    category=category.index,
-                    weight_before=None if previous is None else previous.weight,
-                    count_before=None if previous is None else previous.count,
-                    weight_trained=None if new is None else new.weight,
-                    count_step=None if new is None else new.count,
-                    weight_after=current.weight,
-                    count_after=current.count,
-                    kept=kept,
-                )
-            )
-    return tuple(rows)
