@@ -10,11 +10,12 @@ import pytest
 
 from mlncla.cli import main
 from mlncla.grounding import GroundingOptions
+from mlncla.knowledge.report import StepReport
 from mlncla.service import app as app_module
 from mlncla.service import compute as compute_module
 from mlncla.service import pool as pool_module
 from mlncla.service import worker as worker_module
-from mlncla.service.schemas import QueryRequest
+from mlncla.service.schemas import HistoryPage, QueryRequest, StepResponse
 from mlncla.service.worker import QueryTask
 from mlncla.store import KnowledgeBase
 from mlncla.syntax import load_database
@@ -86,11 +87,24 @@ def test_learn_query_undo(service: Service, zhu2014: Path) -> None:
         ("undo", 2),
     ]
     assert list(history["steps"][1]["inputs"]) == ["evidence.db"]
+    # each kind's report typed: a learning step's as POST /steps answered it
+    assert history["steps"][0]["report"].keys() == {"templates"}
+    assert history["steps"][1]["report"] == report
+    assert history["steps"][3]["report"] == {"to": 1}
     page = service.client.get("/history", params={"offset": 2, "limit": 1}).json()
     assert [s["number"] for s in page["steps"]] == [2]
     assert "formulas" not in page["steps"][0]["report"]
     page = service.client.get("/history", params={"offset": 2, "report": "full"}).json()
-    assert page["steps"][0]["report"]["formulas"] == full.json()["formulas"]
+    assert page["steps"][0]["report"] == full.json()
+
+
+def test_the_step_schema_holds_every_field_of_a_step_report() -> None:
+    # a field of the report missing from the schema would be dropped from every answer
+    reported = set(StepReport.__dataclass_fields__)
+    answered = set(StepResponse.model_fields)
+    assert reported <= answered and answered - reported == {"formulas_kept"}
+    schema = HistoryPage.model_json_schema()
+    assert {"InitReport", "StepResponse", "UndoReport"} <= set(schema["$defs"])
 
 
 def test_knowledge_and_export(service: Service, zhu2014: Path) -> None:

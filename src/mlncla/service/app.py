@@ -18,7 +18,7 @@ import logging
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, Literal, cast
 
 from anyio import to_thread
 from fastapi import FastAPI, Query, Request
@@ -41,19 +41,22 @@ from mlncla.service.schemas import (
     ErrorBody,
     Health,
     HistoryPage,
+    InitReport,
     KnowledgeSummary,
     LearnRequest,
     QueryRequest,
     QueryResponse,
     StepEntry,
+    StepKind,
     StepResponse,
     TripletBody,
     TripletPage,
+    UndoReport,
     UndoRequest,
     UndoResponse,
 )
 from mlncla.service.worker import LearnTask, QueryTask
-from mlncla.store import KnowledgeBase, knowledge_to_json
+from mlncla.store import HistoryEntry, KnowledgeBase, knowledge_to_json
 from mlncla.syntax import format_mln
 from mlncla.syntax.printer import format_declaration, format_formula
 from mlncla.version import __version__
@@ -304,7 +307,7 @@ class KnowledgeService:
                 status="ok", version=__version__, knowledge_base=str(kb.path), step=kb.step
             )
 
-        @app.get("/history")
+        @app.get("/history", response_model_exclude_unset=True)
         def history(
             offset: int = Query(0, ge=0, le=MAX_INTEGER),
             limit: int = Query(100, ge=1, le=10_000),
@@ -318,10 +321,10 @@ class KnowledgeService:
                     StepEntry(
                         number=e.number,
                         created=e.created,
-                        kind=e.kind,
+                        kind=cast(StepKind, e.kind),
                         base=e.base,
                         inputs=e.inputs,
-                        report=e.report if report == "full" else _summary(e.report),
+                        report=_entry_report(e, full=report == "full"),
                     )
                     for e in entries
                 ],
@@ -354,6 +357,16 @@ def _summary(report: dict[str, Any]) -> dict[str, Any]:
     summary = {k: v for k, v in report.items() if k != "formulas"}
     summary["formulas_kept"] = kept_counts(report["formulas"])
     return summary
+
+
+def _entry_report(entry: HistoryEntry, *, full: bool) -> StepResponse | UndoReport | InitReport:
+    """A stored step's report, typed by its kind."""
+    if entry.kind == "undo":
+        return UndoReport(to=entry.report["to"])
+    if entry.kind == "init":
+        return InitReport(templates=entry.report.get("templates"))
+    body = {**_report_body(entry.report, full=full), "step": entry.number, "base": entry.base}
+    return StepResponse.model_validate(body)
 
 
 def _report_body(report: dict[str, Any], *, full: bool) -> dict[str, Any]:

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Any, Literal
+from typing import Annotated, Literal
 
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field
 
@@ -14,6 +14,7 @@ __all__ = [
     "FormulaChangeBody",
     "Health",
     "HistoryPage",
+    "InitReport",
     "KnowledgeSummary",
     "LearnRequest",
     "QueryRequest",
@@ -23,6 +24,7 @@ __all__ = [
     "StepResponse",
     "TripletBody",
     "TripletPage",
+    "UndoReport",
     "UndoRequest",
     "UndoResponse",
 ]
@@ -200,6 +202,9 @@ class StepResponse(BaseModel):
     methods: dict[str, str] = Field(description="per touched category: how it was trained")
     categories_untrained: list[int] = []
     clauses_added: list[str] = []
+    clauses_retired: list[str] = Field(
+        default_factory=list, description="OSL: clauses trained below its weight threshold"
+    )
     declarations_changed: list[str] = []
     wall_time: float
     inputs: dict[str, str] = Field(default_factory=dict, description="name -> sha256")
@@ -226,17 +231,37 @@ class UndoResponse(BaseModel):
     to: int
 
 
+StepKind = Literal["init", "learn", "undo"]
+
+
+class InitReport(BaseModel):
+    """What an ``init`` step stored: how many formula templates the initial MLN had."""
+
+    model_config = ConfigDict(extra="forbid")  # so that no other report reads as one
+
+    templates: int | None = Field(default=None, description="None: not recorded")
+
+
+class UndoReport(BaseModel):
+    """What an ``undo`` step stored: the step whose state it restored."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    to: int
+
+
 class StepEntry(BaseModel):
     """One stored step: its number, creation time (ISO 8601, UTC), kind (``init``,
     ``learn`` or ``undo``), the step it was computed on, the SHA-256 of its inputs by name,
-    and its report (summarised unless ``report=full``)."""
+    and its report: a learning step's as ``POST /steps`` answered it (summarised unless
+    ``report=full``), an undo's restored step, an init's number of templates."""
 
     number: int
     created: str
-    kind: str
+    kind: StepKind
     base: int | None
     inputs: dict[str, str]
-    report: dict[str, Any]
+    report: StepResponse | UndoReport | InitReport
 
 
 class HistoryPage(BaseModel):
