@@ -23,11 +23,11 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field, replace
-from functools import lru_cache
 
 import numpy as np
 from numpy.typing import NDArray
 
+from mlncla.knowledge.expansion import FormulaKey, expansion, template_text
 from mlncla.knowledge.strategies import Kept, Strategy, Triplet
 from mlncla.logic.analysis import atoms
 from mlncla.logic.formula import Atom, Variable
@@ -45,7 +45,6 @@ __all__ = [
     "unit_key",
 ]
 
-FormulaKey = tuple[str, tuple[tuple[str, str], ...]]
 UNIT_MARK = "#category"
 
 
@@ -61,11 +60,6 @@ def is_unit_key(key: FormulaKey) -> bool:
 
 def _unit_template(key: FormulaKey, signature: Signature) -> FormulaTemplate:
     return unit_template(signature.predicate(key[0].split("(", 1)[0]), 0.0)
-
-
-def template_text(template: FormulaTemplate) -> str:
-    """The canonical text of a template (hard ones end in '.')."""
-    return format_formula(template.formula) + ("." if template.hard else "")
 
 
 def domain_set(template: FormulaTemplate, signature: Signature) -> frozenset[str]:
@@ -299,7 +293,7 @@ class KnowledgeList:
         units = [k for c in chosen for k in c.triplets if is_unit_key(k)]
         templates = [t for c in chosen for t in c.templates]
         templates += [_unit_template(k, signature) for k in units]
-        mln, keys = _expansion(tuple(templates), signature)
+        mln, keys = expansion(tuple(templates), signature)
         if units:  # a unit clause has one formula: the last ones are the units, in order
             keys = [*keys[: len(keys) - len(units)], *units]
         triplets: dict[FormulaKey, Triplet] = {}
@@ -339,38 +333,6 @@ def _pools(category: KnowledgeCategory, signature: Signature) -> tuple[tuple[str
             domain = domains[variable]
             pools.append(signature.domain(domain).constants if signature.has_domain(domain) else ())
     return tuple(pools)
-
-
-@dataclass(frozen=True)
-class _Expansion:
-    """What an expansion depends on (the template texts and the constants their ``+``
-    variables range over), with the objects to expand, which take no part in the
-    cache key (hashing a signature of every object seen would cost more than it saves)."""
-
-    texts: tuple[str, ...]
-    pools: tuple[tuple[str, ...], ...]
-    templates: tuple[FormulaTemplate, ...] = field(compare=False)
-    signature: Signature = field(compare=False)
-
-
-@lru_cache(maxsize=64)
-def _expand(request: _Expansion) -> tuple[MLN, list[FormulaKey]]:
-    mln = MLN.from_templates(request.signature, list(request.templates))
-    return mln, [(request.texts[f.template], f.binding) for f in mln.formulas]
-
-
-def _expansion(
-    templates: tuple[FormulaTemplate, ...], signature: Signature
-) -> tuple[MLN, list[FormulaKey]]:
-    """``MLN.from_templates``, remembered: expanding the 1,414 affordance formulas costs
-    tens of milliseconds, and a learning step needs the same expansion several times."""
-    texts = tuple(template_text(t) for t in templates)
-    pools: list[tuple[str, ...]] = []
-    for template in templates:
-        domains = dict(template.variable_domains)
-        pools.extend(signature.domain(domains[v]).constants for v in template.plus_variables)
-    mln, keys = _expand(_Expansion(texts, tuple(pools), templates, signature))
-    return mln.with_signature(signature), list(keys)
 
 
 def _merge_subsets(
