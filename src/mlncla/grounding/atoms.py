@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mlncla.grounding.program import AtomLiteral
-from mlncla.model.evidence import AtomIndex
+from mlncla.model.atom_index import AtomIndex
 
 __all__ = ["AtomSets", "Columns"]
 

@@ -32,7 +32,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mlncla.grounding.merge import FactorArrays
-from mlncla.model.evidence import AtomIndex
+from mlncla.model.atom_index import AtomIndex
 from mlncla.model.mln import MLN
 
 __all__ = ["GroundNetwork"]

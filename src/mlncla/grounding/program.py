@@ -20,7 +20,7 @@ from numpy.typing import NDArray
 from mlncla.logic.analysis import free_variables
 from mlncla.logic.formula import Atom, Constant, Equals, Formula, Term, Variable
 from mlncla.logic.transform import expand_quantifiers, to_cnf
-from mlncla.model.evidence import AtomIndex
+from mlncla.model.atom_index import AtomIndex
 from mlncla.model.signature import Signature
 
 __all__ = ["AtomLiteral", "EqualityLiteral", "FormulaProgram", "compile_formula"]

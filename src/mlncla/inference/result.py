@@ -10,7 +10,7 @@ from numpy.typing import NDArray
 from mlncla.errors import NotQueriedError
 from mlncla.grounding.components import Components
 from mlncla.grounding.network import GroundNetwork
-from mlncla.model.evidence import AtomIndex
+from mlncla.model.atom_index import AtomIndex
 from mlncla.model.inputs import canonical_atom
 
 __all__ = ["Diagnostics", "InferenceResult", "not_a_query_atom"]

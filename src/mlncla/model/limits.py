@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING
 from mlncla.errors import GroundingLimitError
 
 if TYPE_CHECKING:
-    from mlncla.model.evidence import AtomIndex
+    from mlncla.model.atom_index import AtomIndex
 
 __all__ = ["MAX_GROUND_ATOMS", "check_atom_table"]
 
@@ -47,7 +47,7 @@ def check_atom_table(index: AtomIndex, max_atoms: int) -> None:
 
     Examples
     --------
-    >>> from mlncla.model.evidence import AtomIndex
+    >>> from mlncla.model.atom_index import AtomIndex
     >>> from mlncla.model.signature import Domain, PredicateDecl, Signature
     >>> sig = Signature((Domain("t", ("A", "B"), True),), (PredicateDecl("R", ("t", "t")),))
     >>> check_atom_table(AtomIndex(sig), 4)

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from mlncla.model.evidence import AtomIndex
+from mlncla.model.atom_index import AtomIndex
 from mlncla.model.typing import check_atom_signature, constant_outside_domain
 
 __all__ = ["QueryAtom"]
