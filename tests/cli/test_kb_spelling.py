@@ -45,6 +45,12 @@ def test_kb_query_explains_any_spelling(
     out, err = capsys.readouterr()
     assert "HasAffordance(Jug,Pour) " in out
     assert err.startswith("HasAffordance(Jug,Pour): P = ")
+    # the answer to a file: the explanation is the command's output, as infer's
+    answer = kb.parent / "scene.result"
+    assert main(["kb", "query", str(kb), "-e", evidence, "--explain", atom, "-o", str(answer)]) == 0
+    out, err = capsys.readouterr()
+    assert out.startswith("HasAffordance(Jug,Pour): P = ") and not err
+    assert "HasAffordance(Jug,Pour) " in answer.read_text()
 
 
 def test_kb_export_writes_what_the_api_exports(

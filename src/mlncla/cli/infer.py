@@ -23,7 +23,7 @@ from mlncla.cli.options import (
     check_output,
     model_path,
     path_list,
-    write_output,
+    print_answer,
 )
 from mlncla.cli.progress import kernel_build_bar, progress_bar
 from mlncla.errors import ConvergenceError, SemanticError
@@ -283,15 +283,8 @@ def run(args: argparse.Namespace) -> int:
         if args.map_positive and result.state is not None:
             true_atoms = [n for n, v in zip(result.names(), result.state, strict=True) if v]
             text = "".join(f"{name}\n" for name in true_atoms)
-    if args.output is not None:
-        write_output(args.output, text)
-    else:
-        sys.stdout.write(text)
-    for warning in result.diagnostics.warnings:
-        print(f"warning: {warning}", file=sys.stderr)
-    if args.format == "result":
-        for e in explanations:
-            print(e.format(), file=sys.stderr if args.output is None else sys.stdout)
+    notes = [e.format() for e in explanations] if args.format == "result" else []
+    print_answer(text, args.output, result.diagnostics.warnings, notes)
     return 0
 
 

@@ -5,10 +5,9 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from pathlib import Path
 
-from mlncla.cli.options import check_output, predicate_list, write_output, writing
+from mlncla.cli.options import check_output, predicate_list, print_answer, writing
 from mlncla.cli.progress import kernel_build_bar
 from mlncla.errors import InputFileError
 from mlncla.grounding import GroundingOptions
@@ -133,15 +132,8 @@ def run_query(args: argparse.Namespace) -> int:
             ],
         }
         text = json.dumps(payload, indent=2) + "\n"
-    if args.output is not None:
-        write_output(args.output, text)
-    else:
-        sys.stdout.write(text)
-    for warning in result.diagnostics.warnings:
-        print(f"warning: {warning}", file=sys.stderr)
-    if args.format == "result":
-        for e in explanations:
-            print(e.format(), file=sys.stderr)
+    notes = [e.format() for e in explanations] if args.format == "result" else []
+    print_answer(text, args.output, result.diagnostics.warnings, notes)
     return 0
 
 

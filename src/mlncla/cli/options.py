@@ -10,7 +10,8 @@ import argparse
 import contextlib
 import dataclasses
 import os
-from collections.abc import Iterator
+import sys
+from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -26,6 +27,7 @@ __all__ = [
     "option_default",
     "path_list",
     "predicate_list",
+    "print_answer",
     "write_output",
     "writing",
 ]
@@ -228,3 +230,24 @@ def write_output(path: Path, text: str) -> None:
     """
     with writing(path):
         path.write_text(text, encoding="utf-8")
+
+
+def print_answer(
+    text: str, output: Path | None, warnings: Sequence[str], notes: Sequence[str] = ()
+) -> None:
+    """Write a query's answer to ``output`` (stdout if None), then each warning on stderr
+    and each note (an explanation) on stderr -- on stdout if the answer went to a file, so
+    that stdout holds only the answer when it is redirected.
+
+    Raises
+    ------
+    OutputFileError
+    """
+    if output is not None:
+        write_output(output, text)
+    else:
+        sys.stdout.write(text)
+    for warning in warnings:
+        print(f"warning: {warning}", file=sys.stderr)
+    for note in notes:
+        print(note, file=sys.stderr if output is None else sys.stdout)
