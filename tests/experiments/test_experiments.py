@@ -178,6 +178,18 @@ def test_cli_runs_chosen_strategies_in_chosen_training_modes(
     assert "did you mean 'laplace'?" in capsys.readouterr().err
 
 
+def test_online_runs_only_in_its_own_training_mode() -> None:
+    # trained jointly, online (no prior, the trained weight kept) would be naive-joint again
+    from mlncla.experiments.common import learner_configs
+
+    config = ConstantsConfig(strategies=("naive", "online"), training=("default", "joint"))
+    configs = dict(learner_configs(config, "HasAffordance"))
+    assert list(configs) == ["CL-naive", "CL-naive-joint", "CL-online"]
+    assert configs["CL-online"].training is None  # its own: online
+    online_only = ConstantsConfig(strategies=("online",), training=("joint", "category"))
+    assert learner_configs(online_only, "HasAffordance") == []
+
+
 def test_strategies_all_is_every_built_in_strategy_naive_first() -> None:
     from mlncla.cli.experiment import _strategies
     from mlncla.knowledge import STRATEGIES

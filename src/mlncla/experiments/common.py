@@ -136,6 +136,11 @@ def learner_configs(config: Any, query: str) -> list[tuple[str, LearnerConfig]]:
     chosen: dict[str, tuple[str, str, str]] = {}
     for strategy in config.strategies:
         for mode in config.training:
+            own = training_of(STRATEGIES.get(strategy))
+            if own == "online" and mode not in ("default", own):
+                # online is its training mode: trained otherwise (no prior, the trained
+                # weight kept) it is naive in that mode, the same learner twice
+                continue
             label = learner_label(strategy, mode)
             chosen.setdefault(label, (strategy, config.prior_mean, mode))
     for strategy in config.zero_prior_strategies:
