@@ -10,6 +10,7 @@ is one SQLite transaction, so a killed step stores nothing.
 
 from __future__ import annotations
 
+import gc
 import logging
 import signal
 import traceback
@@ -127,6 +128,12 @@ def run(connection: Connection, path: Path, options: StoreOptions) -> None:
     except MlnclaError as error:
         connection.send(("error", status_of(error), error_body(error)))
         return
+    # What the imports and the open store made lives as long as the worker: the cyclic
+    # collector's full runs leave it alone instead of scanning it all (about 0.1 s each,
+    # in the middle of a step: benchmarks/bench_step_latency.py). The knowledge read
+    # below is not frozen: a later step replaces it and it must be collected.
+    gc.collect()
+    gc.freeze()
     try:
         state = _State(kb)
         try:
