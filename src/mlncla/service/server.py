@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import gc
 import ipaddress
 import socket
 import ssl
@@ -165,6 +166,11 @@ def serve(
     if on_listen is not None:
         on_listen(_url(sock, tls))
     server = uvicorn.Server(_config(app, options, tls, log_level))
+    # This process is the server from now on: what it has made (about 96,000 objects,
+    # a full collection of them 0.04 s on the event loop) is left out of the collector's
+    # full runs, as in the workers (service/worker.py)
+    gc.collect()
+    gc.freeze()
     try:
         server.run(sockets=[sock])
     finally:
