@@ -263,3 +263,26 @@ def test_formulas_experiment_never_trains_a_category_without_its_query_atoms(
         orders.append(output["order"])
     assert any(o.index(5) > o.index(1) for o in orders)  # the case occurs
     assert trained and all(ok for _, ok in trained)
+
+
+def _square(config: int, run: int) -> dict[str, int]:
+    return {"run": run, "value": config * run * run}
+
+
+def test_runs_in_the_background_log_plain_progress_lines(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from mlncla.experiments import runner
+
+    # stderr is no terminal here: no bar; a line at most every LOG_SECONDS
+    assert [r["value"] for r in run_all(_square, 2, range(3), description="noise")] == [0, 2, 8]
+    assert capsys.readouterr().err == ""  # quicker than LOG_SECONDS: nothing said
+    monkeypatch.setattr(runner, "LOG_SECONDS", 0.0)
+    run_all(_square, 2, range(3), description="noise")
+    lines = capsys.readouterr().err.splitlines()
+    assert [line.split(" after ")[0] for line in lines] == [
+        f"noise: {k} of 3 runs done" for k in (1, 2, 3)
+    ]
+    assert lines[0].endswith(" min 0 s")
+    run_all(_square, 2, range(3), progress=False)
+    assert capsys.readouterr().err == ""

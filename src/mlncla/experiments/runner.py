@@ -2,19 +2,23 @@
 
 Both paths call the same run function with the same (config, run index) arguments, so
 the results are identical for the same seed whatever executes them. A progress bar over
-runs goes to stderr when it is a terminal.
+runs goes to stderr when it is a terminal; otherwise (a run in the background, its stderr
+in a log) a line says how many runs are done, at most every ``LOG_SECONDS``.
 """
 
 from __future__ import annotations
 
 import sys
+import time
 from collections.abc import Callable, Sequence
 from typing import Any, TypeVar
 
 from joblib import Parallel, delayed, parallel_config
 from tqdm import tqdm
 
-__all__ = ["run_all"]
+__all__ = ["LOG_SECONDS", "run_all"]
+
+LOG_SECONDS = 60.0
 
 C = TypeVar("C")
 
@@ -36,7 +40,11 @@ def run_all(
     """
     show = sys.stderr.isatty() if progress is None else progress
     tasks = (delayed(function)(config, run) for run in runs)
-    bar = tqdm(total=len(runs), desc=description, disable=not show, file=sys.stderr)
+    bar: tqdm[Any] | _LogLines = (
+        tqdm(total=len(runs), desc=description, file=sys.stderr)
+        if show
+        else _LogLines(len(runs), description, quiet=progress is False)
+    )
     results: list[dict[str, Any]] = []
     try:
         if scheduler is not None:
@@ -64,3 +72,30 @@ def run_all(
     finally:
         bar.close()
     return results
+
+
+class _LogLines:
+    """The progress as plain lines on stderr: ``noise: 12 of 20 runs done after 13 min 40 s``,
+    at most every ``LOG_SECONDS`` (none for a run shorter than that, none if ``quiet``)."""
+
+    def __init__(self, total: int, description: str, *, quiet: bool) -> None:
+        self.total, self.description, self.quiet = total, description, quiet
+        self.done = 0
+        self.started = self.said = time.monotonic()
+
+    def update(self) -> None:
+        self.done += 1
+        now = time.monotonic()
+        if self.quiet or now - self.said < LOG_SECONDS:
+            return
+        self.said = now
+        minutes, seconds = divmod(int(now - self.started), 60)
+        print(
+            f"{self.description}: {self.done} of {self.total} runs done after "
+            f"{minutes} min {seconds} s",
+            file=sys.stderr,
+            flush=True,
+        )
+
+    def close(self) -> None:
+        """Nothing to close (the same calls as a tqdm bar)."""
