@@ -92,6 +92,26 @@ def test_auto_tempers_a_sparse_coupled_network_on_the_short_ladder() -> None:
     _within_standard_error(result, exact)
 
 
+def test_auto_tempers_longer_a_component_whose_chains_disagree_on_the_whole_ladder() -> None:
+    # friends & smokers on 60 people (graph seed 0): an 82-atom component, exact by
+    # elimination; sampled instead, 2 chains x 300 rounds on the whole ladder disagree
+    # (seed 4: split R-hat 4.1, 0.6 off); auto tempers it again, 4 times longer
+    mln, evidence = friends_smokers(60, seed=0)
+    exact = infer(mln, evidence, query=["Smokes", "Cancer"])
+    assert exact.exact.all()
+    sampled = {"exact_max_atoms": 10, "exact_max_table": 16}
+    result = infer(mln, evidence, query=["Smokes", "Cancer"], seed=4, **sampled)
+    d = result.diagnostics
+    assert d.whole_ladder_components == 1 and d.lengthened_components == 1
+    assert d.to_json()["lengthened_components"] == 1
+    assert float(np.nanmax(d.rhat)) <= RHAT_LIMIT and not d.warnings
+    _within_standard_error(result, exact)
+    # --method tempering runs the budget it is given: not lengthened, and says so
+    forced = infer(mln, evidence, query=["Smokes", "Cancer"], method="tempering", seed=4)
+    assert forced.diagnostics.lengthened_components == 0
+    assert any("not converged" in w for w in forced.diagnostics.warnings)
+
+
 def test_auto_tempers_a_gibbs_component_whose_chains_disagree() -> None:
     # weight-4 couplings: below the near-deterministic threshold, so auto tries Gibbs first
     # (5 x 4 = 20 against a flip: it sticks), sees split-R-hat above the limit, and tempers

@@ -48,9 +48,11 @@ class Diagnostics:
 
     ``tempered_components`` were sampled by parallel tempering (``retempered_components``
     of them after a Gibbs or MC-SAT run whose chains disagreed, ``whole_ladder_components``
-    again with the whole ladder after the short one's chains disagreed); ``temperatures`` is the
-    most levels a ladder had, ``swap_acceptance`` the lowest exchange rate between two
-    adjacent levels while sampling (None if nothing was tempered).
+    again with the whole ladder after the short one's chains disagreed,
+    ``lengthened_components`` again, longer, after the whole ladder's disagreed);
+    ``temperatures`` is the most levels a ladder had, ``swap_acceptance`` the lowest
+    exchange rate between two adjacent levels while sampling (None if nothing was
+    tempered).
     """
 
     method: str
@@ -82,6 +84,7 @@ class Diagnostics:
     tempered_components: int = 0
     retempered_components: int = 0
     whole_ladder_components: int = 0
+    lengthened_components: int = 0
     temperatures: int = 0
     swap_acceptance: float | None = None
 
@@ -118,6 +121,7 @@ class Diagnostics:
             "tempered_components": self.tempered_components,
             "retempered_components": self.retempered_components,
             "whole_ladder_components": self.whole_ladder_components,
+            "lengthened_components": self.lengthened_components,
             "temperatures": self.temperatures,
             "swap_acceptance": self.swap_acceptance,
             "factors": self.factors,

@@ -7,7 +7,9 @@ when its soft couplings are near-deterministic: there a single-site or slice cha
 freezes into the domains its first steps form (friends & smokers with weights 9 / 6.6:
 MC-SAT's chains disagree with split-R-hat 46 at 300 people). A Gibbs or MC-SAT component
 whose chains disagree all the same (split-R-hat above ``RHAT_LIMIT``) is sampled again by
-tempering, and that answer replaces the first. ``method="tempering"`` tempers every
+tempering, and that answer replaces the first; a tempered component whose chains still
+disagree on the whole ladder is tempered again, ``LENGTHENING`` times longer, at most
+``MAX_LENGTHENINGS`` times. ``method="tempering"`` tempers every
 sampled component; ``gibbs`` and ``mcsat`` never temper.
 
 Every sampler is one function of the registry :data:`~mlncla.inference.algorithms.ALGORITHMS`
@@ -32,6 +34,8 @@ from mlncla.model.evidence import Evidence
 
 __all__ = [
     "HOTTEST_COUPLING",
+    "LENGTHENING",
+    "MAX_LENGTHENINGS",
     "NEAR_DETERMINISTIC_WEIGHT",
     "SHORT_LADDER_COUPLING",
     "TEMPERING_CHAINS",
@@ -69,6 +73,13 @@ HOTTEST_COUPLING = 0.5
 # a flip), their split-R-hat says so, and auto tempers those components again with the
 # whole ladder.
 SHORT_LADDER_COUPLING = 2.0
+# A component whose chains disagree even on the whole ladder has too few round trips
+# between the hottest and the coldest level for its budget (friends & smokers, 60 people:
+# 15 levels swapping 30 % of the time, 2 x 300 kept rounds; R-hat 2.2 and 4.1 in 2 of 4
+# seeds, 0.6 off). ``auto`` tempers it again with LENGTHENING times the rounds and burn-in,
+# at most MAX_LENGTHENINGS times (so at most 16 x the rounds of the first tempering).
+LENGTHENING = 4
+MAX_LENGTHENINGS = 2
 
 Progress = Callable[[int, int], None] | None
 
@@ -87,6 +98,7 @@ class SampledPart:
     tempered: int = 0  # components tempered (directly or after their chains disagreed)
     retempered: int = 0  # of which after a plain sampler's chains disagreed
     whole_ladder: int = 0  # of which again with the whole ladder after the short one's
+    lengthened: int = 0  # of which again, longer, after the whole ladder's disagreed
 
     def tempering_diagnostics(self) -> dict[str, Any]:
         """The :class:`~mlncla.inference.result.Diagnostics` fields about tempering."""
@@ -96,6 +108,7 @@ class SampledPart:
             "tempered_components": self.tempered,
             "retempered_components": self.retempered,
             "whole_ladder_components": self.whole_ladder,
+            "lengthened_components": self.lengthened,
             "temperatures": max((r.levels for r in reports), default=0),
             "swap_acceptance": min(rates, default=None),
         }
@@ -178,13 +191,17 @@ def solve_sampled(
     kept = per_chain_samples(options.samples, options.chains)
     per_group = options.chains * (options.burn_in + kept)
     short = SHORT_LADDER_COUPLING if auto else None
-    # (algorithm, components, tempering's hottest coupling: None for its default)
-    plan = [(name, group, short if name == "tempering" else None) for name, group in groups]
+    # (algorithm, components, tempering's hottest coupling: None for its default, how many
+    # times lengthened)
+    plan = [(name, group, short if name == "tempering" else None, 0) for name, group in groups]
     k = 0
     while k < len(plan):
-        name, group, hottest = plan[k]
+        name, group, hottest, lengthenings = plan[k]
         local = select_components(network, components, group, w)
-        run = _options(name, options, _seed(options.seed, k), auto=auto, hottest=hottest)
+        scale = LENGTHENING**lengthenings
+        run = _options(
+            name, options, _seed(options.seed, k), auto=auto, hottest=hottest, scale=scale
+        )
         report = None
         if progress is not None:
 
@@ -195,8 +212,11 @@ def solve_sampled(
         if name == "tempering" and hottest != HOTTEST_COUPLING:
             part.tempered += len(group)
         again = np.zeros(local.n_components, dtype=bool)
-        # a plain sampler's or the short ladder's chains disagree: temper (again, longer)
-        may_retry = name in ("gibbs", "mcsat") or (name == "tempering" and hottest == short)
+        # a plain sampler's, the short ladder's or the whole ladder's chains disagree:
+        # temper (again: on the whole ladder, then longer)
+        may_retry = name in ("gibbs", "mcsat") or (
+            name == "tempering" and (hottest == short or lengthenings < MAX_LENGTHENINGS)
+        )
         if may_retry and short is not None and result.rhat is not None:  # short: auto
             worst = np.full(local.n_components, 1.0)
             np.maximum.at(worst, local.component, np.nan_to_num(result.rhat, nan=1.0))
@@ -206,11 +226,14 @@ def solve_sampled(
             # keep the rest of this group's answers; the tempered run replaces these
             result = _subset(result, ~np.isin(local.component, np.flatnonzero(again)))
             local = select_components(network, components, group[~again], w)
-            if name == "tempering":
-                plan.append(("tempering", group[again], HOTTEST_COUPLING))
+            if name == "tempering" and hottest == short:
+                plan.append(("tempering", group[again], HOTTEST_COUPLING, 0))
                 part.whole_ladder += int(again.sum())
+            elif name == "tempering":
+                plan.append(("tempering", group[again], HOTTEST_COUPLING, lengthenings + 1))
+                part.lengthened += int(again.sum()) if lengthenings == 0 else 0
             else:
-                plan.append(("tempering", group[again], short))
+                plan.append(("tempering", group[again], short, 0))
                 part.retempered += int(again.sum())
         if local.n_variables:
             part.variables.append(local.variables)
@@ -226,17 +249,23 @@ def solve_sampled(
 
 
 def _options(
-    name: str, options: SamplerOptions, seed: int | None, *, auto: bool, hottest: float | None
+    name: str,
+    options: SamplerOptions,
+    seed: int | None,
+    *,
+    auto: bool,
+    hottest: float | None,
+    scale: int = 1,
 ) -> SamplerOptions:
     samples, chains = options.samples, options.chains
     if name == "maxwalksat":
         chains = 1
     elif name == "tempering" and auto:  # auto's budget (TEMPERING_SHARE); "tempering" asks
-        samples = max(1, round(samples * TEMPERING_SHARE))
+        samples = max(1, round(samples * TEMPERING_SHARE * scale))
         chains = min(chains, TEMPERING_CHAINS)
     return SamplerOptions(
         samples=samples,
-        burn_in=options.burn_in,
+        burn_in=options.burn_in * scale,
         seed=seed,
         chains=chains,
         keep_chain=False,
